@@ -1,0 +1,95 @@
+# swipenav - top-level build.
+#
+#   make demo    the paper's Figure 5 through the SIL (build/demo/)
+#   make test    every test: C unit tests (plain, ASan+UBSan), cross-build
+#                checks, pytest suites
+#   make bench   benchmarks -> build/bench/results.json
+#
+# Both install what is missing first (make setup): Debian packages from
+# tools/debian-packages.txt and a virtualenv in .venv from requirements.lock.
+# Each part of the tree adds its own targets in its *.mk fragment.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+MAKEFLAGS += --no-print-directory
+
+ROOT := $(CURDIR)
+BUILD := $(ROOT)/build
+VENV := $(ROOT)/.venv
+PY := $(VENV)/bin/python
+PYTEST := $(VENV)/bin/pytest
+DBC := $(ROOT)/protocol/swipenav.dbc
+
+# Fragments append phony targets to these lists.
+TEST_C_TARGETS :=
+TEST_EXTRA_TARGETS :=
+BENCH_TARGETS :=
+
+CC ?= cc
+CSTD := -std=c99
+CWARN := -Wall -Wextra -Werror -Wpedantic -Wshadow -Wconversion -Wsign-conversion \
+         -Wstrict-prototypes -Wmissing-prototypes -Wdouble-promotion -Wundef -Wcast-align
+SAN_FLAGS := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+
+.PHONY: help setup setup-debian setup-venv test test-c test-python demo bench clean distclean
+
+help:
+	@echo "make demo   - run the paper's Figure 5 scenario through the SIL"
+	@echo "make test   - run every test (installs what is missing first)"
+	@echo "make bench  - run the benchmarks, write build/bench/results.json"
+	@echo "make setup  - only install Debian packages and the .venv"
+	@echo "make clean  - remove build/"
+
+# ---------------------------------------------------------------- set-up
+SETUP_DEBIAN_STAMP := $(BUILD)/.stamp-debian
+SETUP_VENV_STAMP := $(VENV)/.stamp-venv
+PY_PROJECTS := host sim
+
+setup: setup-debian setup-venv
+
+setup-debian: $(SETUP_DEBIAN_STAMP)
+$(SETUP_DEBIAN_STAMP): tools/debian-packages.txt tools/setup-debian.sh
+	@tools/setup-debian.sh
+	@mkdir -p $(BUILD) && touch $@
+
+setup-venv: $(SETUP_VENV_STAMP)
+$(SETUP_VENV_STAMP): requirements.lock $(foreach p,$(PY_PROJECTS),$(p)/pyproject.toml) | $(SETUP_DEBIAN_STAMP)
+	@test -x $(PY) || python3 -m venv $(VENV)
+	@$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	@$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+		$(foreach p,$(PY_PROJECTS),-e ./$(p))
+	@touch $@
+
+# ---------------------------------------------------------------- parts
+include firmware/firmware.mk
+-include sim/sim.mk
+-include host/host.mk
+-include $(wildcard firmware/port/*/port.mk)
+-include $(wildcard tests/*/tests.mk)
+
+# ---------------------------------------------------------------- test
+test: setup
+	@$(MAKE) test-c
+	@for t in $(TEST_EXTRA_TARGETS); do $(MAKE) $$t; done
+	@$(MAKE) test-python
+
+test-c: $(TEST_C_TARGETS)
+
+test-python: setup
+	@$(PYTEST) -q tests/python
+
+demo: setup
+	@$(MAKE) demo-fig5
+
+bench: setup
+	@mkdir -p $(BUILD)/bench
+	@rm -f $(BUILD)/bench/*.part.json
+	@for t in $(BENCH_TARGETS); do $(MAKE) $$t; done
+	@$(PY) tools/bench_collect.py $(BUILD)/bench
+
+clean:
+	rm -rf $(BUILD)
+
+distclean: clean
+	rm -rf $(VENV)

@@ -1,0 +1,43 @@
+/*
+ * follower.h - path following on the potential gradient, paper eqs. (12)-(18).
+ *
+ * q (12) is the norm of a normalised vector, so q = 1 wherever grad P != 0:
+ * v = K_q (16) is a constant cruise speed ("paper" mode). "practical" mode
+ * scales v down linearly inside slow_radius of the goal (to min_speed).
+ * phi (13)-(15) is the heading error seen from the robot:
+ * phi = wrap(atan2(g_y, g_x) - theta) (NOTES.md: the printed Rot(theta) is
+ * Rot(-theta) for a counter-clockwise theta). dv = K_phi phi (17),
+ * v_R = v + dv, v_L = v - dv (18). Within goal_tolerance the robot stops.
+ */
+#ifndef SWIPENAV_FOLLOWER_H
+#define SWIPENAV_FOLLOWER_H
+
+#include <stdbool.h>
+
+#include "fx.h"
+#include "planner.h"
+
+typedef enum { FOLLOW_PAPER = 1, FOLLOW_PRACTICAL = 2 } follow_mode_t;
+
+typedef struct {
+    fx_t k_q_mps;            /* K_q of eq. (16) [m/s] */
+    fx_t k_phi_mps_per_rad;  /* K_phi of eq. (17) [m/s/rad] */
+    fx_t goal_tolerance_m;   /* stop when closer than this to the goal */
+    fx_t slow_radius_m;      /* practical mode: start slowing down here */
+    fx_t min_speed_mps;      /* practical mode: lowest cruise speed */
+} follower_params_t;
+
+typedef struct {
+    fx_t v_mps;              /* eq. (16) */
+    fx_t dv_mps;             /* eq. (17) */
+    fx_t phi_rad;            /* eq. (13) */
+    fx_t v_right_mps, v_left_mps; /* eq. (18) */
+    bool at_goal;            /* inside goal tolerance: all outputs 0 */
+} follower_output_t;
+
+/* dir: unit direction from planner_direction(); have_dir false -> stop. */
+void follower_step(const follower_params_t *params, follow_mode_t mode,
+                   bool have_dir, fx_unit_vec2_t dir, fx_t theta_rad,
+                   fx_t dist_to_goal_m, follower_output_t *out);
+
+#endif

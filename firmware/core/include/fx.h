@@ -1,0 +1,41 @@
+/*
+ * fx.h - fixed-point number formats of the portable core.
+ *
+ * The core is integer only (C99, no float/double): it must build for a
+ * Cortex-M0+ without an FPU and pull in no soft-float helper.
+ *
+ * Formats (Qm.n = signed, m integer bits incl. sign, n fraction bits):
+ *
+ *   fx_t      Q16.16 in int32_t. Metres, m/s, rad, rad/s, volts, weights.
+ *             Range +-32768, resolution 2^-16 = 1.53e-5.
+ *   fx_unit_t Q2.30 in int32_t. Components of unit vectors, sin/cos values.
+ *             Range [-2, 2), resolution 9.3e-10.
+ *   time      uint32_t milliseconds since boot (the 1 kHz tick count).
+ *
+ * Multiplying two fx_t goes through int64_t and rounds to nearest; every
+ * helper below states its overflow condition.
+ */
+#ifndef SWIPENAV_FX_H
+#define SWIPENAV_FX_H
+
+#include <stdint.h>
+
+typedef int32_t fx_t;      /* Q16.16 */
+typedef int32_t fx_unit_t; /* Q2.30 */
+
+#define FX_FRAC_BITS 16
+#define FX_ONE ((fx_t)1 << FX_FRAC_BITS)
+#define FX_UNIT_FRAC_BITS 30
+#define FX_UNIT_ONE ((fx_unit_t)1 << FX_UNIT_FRAC_BITS)
+
+/* Compile-time constant from a decimal literal: FX_CONST(0.4) is folded by the
+ * compiler to an integer, so no floating point reaches the object code. Use it
+ * only with literal arguments. */
+#define FX_CONST(x) ((fx_t)((x) * 65536.0 + ((x) >= 0 ? 0.5 : -0.5)))
+
+/* pi in Q16.16 (205887 = round(pi * 65536)). */
+#define FX_PI ((fx_t)205887)
+#define FX_TWO_PI ((fx_t)411775)
+#define FX_HALF_PI ((fx_t)102944)
+
+#endif

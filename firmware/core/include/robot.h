@@ -1,0 +1,123 @@
+/*
+ * robot.h - public API of the portable firmware core (the contract every
+ * port, the SIL and the tests use). Everything is statically allocated by the
+ * caller; nothing here allocates, sleeps or touches hardware.
+ *
+ * Timing: robot_tick() at 1 kHz runs the wheel PI loops and odometry; every
+ * config.planner_divider-th tick (default 10 -> 100 Hz) it also runs the
+ * potential planner (eqs. 8-11) and the path follower (eqs. 12-18), and it
+ * sends the telemetry frames when they are due.
+ */
+#ifndef SWIPENAV_ROBOT_H
+#define SWIPENAV_ROBOT_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "fx.h"
+#include "hal.h"
+#include "planner.h"
+#include "follower.h"
+#include "wheel_pi.h"
+#include "odometry.h"
+
+#define ROBOT_NODE_ID_MAX 63u
+
+typedef enum {
+    ROBOT_STATE_IDLE = 0,
+    ROBOT_STATE_RUNNING = 1,
+    ROBOT_STATE_GOAL_REACHED = 2,
+    ROBOT_STATE_STOPPED = 3,
+    ROBOT_STATE_FAULT = 4
+} robot_state_t;
+
+/* Reject reasons, the values of CommandReject.reason in protocol/swipenav.dbc. */
+typedef enum {
+    REJECT_BAD_LENGTH = 1,
+    REJECT_OUT_OF_RANGE = 2,
+    REJECT_BAD_INDEX = 3,
+    REJECT_UNKNOWN_COMMAND = 4,
+    REJECT_NOT_ALLOWED_IN_STATE = 5,
+    REJECT_NOTHING_SELECTED = 6
+} reject_reason_t;
+
+/* Every firmware parameter, with its unit. robot_config_default() fills the
+ * values of firmware/core/include/robot_config.h. */
+typedef struct {
+    uint8_t node_id;                 /* 0..63, upper 6 bits of the 11-bit CAN id */
+    /* geometry, must match the robot */
+    fx_t wheel_radius_m;             /* r */
+    fx_t wheel_base_m;               /* L */
+    uint32_t encoder_counts_per_wheel_rev; /* quadrature counts per wheel turn */
+    fx_t supply_voltage_v;           /* H-bridge saturation, +-V */
+    /* wheel PI velocity loop, 1 kHz */
+    wheel_pi_params_t wheel_pi;
+    /* planner and path follower, eqs. (8)-(18) */
+    uint16_t planner_divider;        /* planner period in ticks (10 -> 100 Hz) */
+    fx_t default_w_g;                /* eq. (10) */
+    fx_t default_w_o;                /* eq. (10); also the value after heartbeat loss */
+    follower_params_t follower;
+    follow_mode_t default_follow_mode;
+    /* operator heartbeat watchdog */
+    uint16_t heartbeat_timeout_ms;
+    /* telemetry periods */
+    uint16_t status_period_ms;
+    uint16_t pose_period_ms;
+    uint16_t velocity_period_ms;
+    uint16_t bus_health_period_ms;
+} robot_config_t;
+
+void robot_config_default(robot_config_t *cfg);
+
+/* Read-only snapshot for the SIL trace and the tests. */
+typedef struct {
+    uint32_t time_ms;
+    robot_state_t state;
+    follow_mode_t follow_mode;
+    fx_t x_m, y_m, theta_rad;        /* odometry estimate */
+    fx_t v_mps, omega_radps;         /* measured, eqs. (1)-(2) */
+    fx_t wheel_speed_r_radps, wheel_speed_l_radps;   /* measured */
+    fx_t wheel_ref_r_radps, wheel_ref_l_radps;       /* PI set points */
+    fx_t volts_r, volts_l;           /* last motor command */
+    fx_t w_o, w_g;                   /* active weights */
+    fx_t goal_x_m, goal_y_m;
+    bool goal_set;
+    uint8_t obstacle_count;
+    bool heartbeat_ok, watchdog_armed;
+    uint8_t faults;                  /* ROBOT_FAULT_* bits, Status order */
+    uint8_t reject_count;
+} robot_snapshot_t;
+
+#define ROBOT_FAULT_HEARTBEAT_LOST   (1u << 0)
+#define ROBOT_FAULT_CAN_ERROR        (1u << 1)
+#define ROBOT_FAULT_CAN_BUS_OFF      (1u << 2)
+#define ROBOT_FAULT_RX_OVERFLOW      (1u << 3)
+#define ROBOT_FAULT_DRIVE_SATURATED  (1u << 4)
+#define ROBOT_FAULT_STALLED          (1u << 5)
+#define ROBOT_FAULT_WATCHDOG_RESET   (1u << 6)
+
+/* The whole robot state. Fields are private to the core: use the functions. */
+typedef struct robot robot_t;
+#include "robot_state.h"
+
+/* Returns 0, or -1 when cfg is invalid (node id, zero geometry, ...). */
+int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal);
+
+/* 1 kHz control tick. */
+void robot_tick(robot_t *robot);
+
+/* Handle one received frame. Frames of other nodes and unknown command ids are
+ * ignored; a malformed or out-of-range command changes nothing and is answered
+ * with a CommandReject frame. Accepted weights take effect at the next planner
+ * step. */
+void robot_on_can_frame(robot_t *robot, const can_frame_t *frame);
+
+/* The port reports its CAN controller's health (any time, e.g. each tick). */
+void robot_set_can_health(robot_t *robot, const can_health_t *health);
+
+/* The port reports that the last reset was caused by its hardware watchdog. */
+void robot_note_watchdog_reset(robot_t *robot);
+
+void robot_get_snapshot(const robot_t *robot, robot_snapshot_t *out);
+
+#endif

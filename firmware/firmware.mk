@@ -1,0 +1,72 @@
+# firmware/firmware.mk - the portable core and the generated CAN codec, built
+# natively (plain and with ASan+UBSan) for the unit tests and the SIL, plus
+# the cmocka unit tests in tests/c/.
+
+CORE_DIR := firmware/core
+PROTO_DIR := firmware/protocol
+CORE_SRC := $(sort $(wildcard $(CORE_DIR)/src/*.c))
+PROTO_SRC := $(PROTO_DIR)/swipenav_can.c
+CORE_INC := -I$(CORE_DIR)/include -I$(PROTO_DIR)
+CORE_HDR := $(wildcard $(CORE_DIR)/include/*.h) $(PROTO_DIR)/swipenav_can.h
+
+NATIVE_CFLAGS := $(CSTD) $(CWARN) -O2 -g $(CORE_INC)
+SAN_CFLAGS := $(CSTD) $(CWARN) -O1 -g $(SAN_FLAGS) $(CORE_INC)
+# The generated codec is not ours to restyle: the core's strict set minus the
+# two warnings cantools' output trips.
+PROTO_CWARN_RELAX := -Wno-conversion -Wno-sign-conversion
+
+NATIVE_OBJ_DIR := $(BUILD)/native/obj
+SAN_OBJ_DIR := $(BUILD)/native-san/obj
+CORE_OBJ := $(patsubst $(CORE_DIR)/src/%.c,$(NATIVE_OBJ_DIR)/core/%.o,$(CORE_SRC)) $(NATIVE_OBJ_DIR)/protocol/swipenav_can.o
+CORE_SAN_OBJ := $(patsubst $(CORE_DIR)/src/%.c,$(SAN_OBJ_DIR)/core/%.o,$(CORE_SRC)) $(SAN_OBJ_DIR)/protocol/swipenav_can.o
+CORE_LIB := $(BUILD)/native/libswipenav_core.a
+CORE_SAN_LIB := $(BUILD)/native-san/libswipenav_core.a
+
+$(NATIVE_OBJ_DIR)/core/%.o: $(CORE_DIR)/src/%.c $(CORE_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) -c $< -o $@
+$(SAN_OBJ_DIR)/core/%.o: $(CORE_DIR)/src/%.c $(CORE_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(SAN_CFLAGS) -c $< -o $@
+$(NATIVE_OBJ_DIR)/protocol/swipenav_can.o: $(PROTO_SRC) $(PROTO_DIR)/swipenav_can.h
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) $(PROTO_CWARN_RELAX) -c $< -o $@
+$(SAN_OBJ_DIR)/protocol/swipenav_can.o: $(PROTO_SRC) $(PROTO_DIR)/swipenav_can.h
+	@mkdir -p $(dir $@)
+	$(CC) $(SAN_CFLAGS) $(PROTO_CWARN_RELAX) -c $< -o $@
+
+$(CORE_LIB): $(CORE_OBJ)
+	@rm -f $@ && ar rcs $@ $^
+$(CORE_SAN_LIB): $(CORE_SAN_OBJ)
+	@rm -f $@ && ar rcs $@ $^
+
+.PHONY: core core-san test-c-unit protocol-regen
+core: $(CORE_LIB)
+core-san: $(CORE_SAN_LIB)
+
+# Regenerate the C codec after editing protocol/swipenav.dbc (a test fails
+# when the committed codec and the DBC disagree).
+protocol-regen: setup-venv
+	$(VENV)/bin/cantools generate_c_source --no-floating-point-numbers \
+		--database-name swipenav_can -o $(PROTO_DIR) $(DBC)
+
+# ---- cmocka unit tests: every tests/c/test_*.c is one test program, linked
+# with the core; built twice (plain -O2, and -O1 with ASan+UBSan), both run.
+C_TEST_SRC := $(sort $(wildcard tests/c/test_*.c))
+C_TEST_HELPERS := $(sort $(wildcard tests/c/support/*.c))
+C_TEST_BIN := $(patsubst tests/c/%.c,$(BUILD)/tests/c/%,$(C_TEST_SRC))
+C_TEST_SAN_BIN := $(patsubst tests/c/%.c,$(BUILD)/tests/c-san/%,$(C_TEST_SRC))
+C_TEST_CFLAGS := -Wno-missing-prototypes -Wno-conversion -Wno-sign-conversion -Wno-double-promotion -Itests/c/support
+
+$(BUILD)/tests/c/%: tests/c/%.c $(C_TEST_HELPERS) $(CORE_LIB) $(wildcard tests/c/support/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) $(C_TEST_CFLAGS) $< $(C_TEST_HELPERS) $(CORE_LIB) -lcmocka -lm -o $@
+$(BUILD)/tests/c-san/%: tests/c/%.c $(C_TEST_HELPERS) $(CORE_SAN_LIB) $(wildcard tests/c/support/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(SAN_CFLAGS) $(C_TEST_CFLAGS) $< $(C_TEST_HELPERS) $(CORE_SAN_LIB) -lcmocka -lm -o $@
+
+test-c-unit: $(C_TEST_BIN) $(C_TEST_SAN_BIN)
+	@set -e; for t in $(C_TEST_BIN) $(C_TEST_SAN_BIN); do \
+		echo "== $$t"; UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $$t; done
+
+TEST_C_TARGETS += test-c-unit

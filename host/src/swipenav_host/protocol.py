@@ -1,0 +1,129 @@
+"""The swipenav CAN protocol: the project's DBC plus the node-id layout.
+
+The DBC (``protocol/swipenav.dbc``, shipped in this package as
+``data/swipenav.dbc``) lists every frame with the ids of node 0. On the bus a
+frame's 11-bit id is ``(node_id << 5) | command_id`` (ODrive CANSimple layout),
+so up to 64 robots share one bus. Everything on the host encodes and decodes
+through this module, and so through cantools and the DBC.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Mapping
+
+import can
+import cantools
+from cantools.database.can import Database, Message
+
+NODE_ID_BITS = 6
+COMMAND_ID_BITS = 5
+NODE_ID_MAX = (1 << NODE_ID_BITS) - 1
+COMMAND_ID_MASK = (1 << COMMAND_ID_BITS) - 1
+
+
+class ProtocolError(ValueError):
+    """A frame or a value that the protocol does not allow."""
+
+
+def dbc_path() -> Path:
+    """Path of the DBC file that ships with this package."""
+    return Path(str(resources.files("swipenav_host") / "data" / "swipenav.dbc"))
+
+
+@functools.lru_cache(maxsize=None)
+def load_database() -> Database:
+    """The project's DBC, parsed once (strict: overlapping signals are errors)."""
+    db = cantools.database.load_file(str(dbc_path()), database_format="dbc", strict=True)
+    assert isinstance(db, Database)
+    return db
+
+
+def check_node_id(node_id: int) -> int:
+    if not isinstance(node_id, int) or not 0 <= node_id <= NODE_ID_MAX:
+        raise ProtocolError(f"node id must be an integer 0..{NODE_ID_MAX}, got {node_id!r}")
+    return node_id
+
+
+def can_id(node_id: int, command_id: int) -> int:
+    """Bus id of a command for a node."""
+    check_node_id(node_id)
+    if not 0 <= command_id <= COMMAND_ID_MASK:
+        raise ProtocolError(f"command id must be 0..{COMMAND_ID_MASK}, got {command_id}")
+    return (node_id << COMMAND_ID_BITS) | command_id
+
+
+def split_can_id(arbitration_id: int) -> tuple[int, int]:
+    """(node_id, command_id) of an 11-bit bus id."""
+    if not 0 <= arbitration_id <= 0x7FF:
+        raise ProtocolError(f"not an 11-bit CAN id: {arbitration_id:#x}")
+    return arbitration_id >> COMMAND_ID_BITS, arbitration_id & COMMAND_ID_MASK
+
+
+def message(name: str) -> Message:
+    try:
+        return load_database().get_message_by_name(name)
+    except KeyError:
+        names = ", ".join(m.name for m in load_database().messages)
+        raise ProtocolError(f"no message {name!r} in the DBC; known: {names}") from None
+
+
+def encode(node_id: int, name: str, signals: Mapping[str, Any], *, timestamp: float = 0.0) -> can.Message:
+    """Encode a DBC message for a node as a python-can Message.
+
+    Values are physical (scaled) values; every signal is checked against the
+    DBC's [min|max] range (cantools' strict encoding) so nothing out of range
+    leaves the host by accident.
+    """
+    msg = message(name)
+    try:
+        data = msg.encode(dict(signals), scaling=True, padding=False, strict=True)
+    except (cantools.database.EncodeError, KeyError, ValueError) as exc:
+        raise ProtocolError(f"cannot encode {name}: {exc}") from None
+    return can.Message(
+        arbitration_id=can_id(node_id, msg.frame_id),
+        data=data,
+        is_extended_id=False,
+        timestamp=timestamp,
+    )
+
+
+@dataclass(frozen=True)
+class Decoded:
+    node_id: int
+    name: str
+    signals: dict[str, Any]
+
+
+def decode(frame: can.Message, *, decode_choices: bool = False) -> Decoded | None:
+    """Decode a frame of any node; None for ids the DBC does not know.
+
+    Raises ProtocolError for a known id whose length does not match the DBC.
+    """
+    if frame.is_extended_id or frame.is_error_frame or frame.is_remote_frame:
+        return None
+    node_id, command_id = split_can_id(frame.arbitration_id)
+    try:
+        msg = load_database().get_message_by_frame_id(command_id)
+    except KeyError:
+        return None
+    if len(frame.data) != msg.length:
+        raise ProtocolError(
+            f"{msg.name} for node {node_id} has {len(frame.data)} data bytes, the DBC says {msg.length}"
+        )
+    signals = msg.decode(bytes(frame.data), decode_choices=decode_choices, scaling=True)
+    return Decoded(node_id=node_id, name=msg.name, signals=dict(signals))
+
+
+def database_for_node(node_id: int) -> Database:
+    """A copy of the DBC with the frame ids of node node_id (for cantools decode / monitor)."""
+    check_node_id(node_id)
+    db = cantools.database.load_file(str(dbc_path()), database_format="dbc", strict=True)
+    assert isinstance(db, Database)
+    for msg in db.messages:
+        msg.frame_id = can_id(node_id, msg.frame_id & COMMAND_ID_MASK)
+    db.refresh()
+    return db

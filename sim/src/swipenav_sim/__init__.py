@@ -1,0 +1,1 @@
+"""swipenav simulation tools."""
