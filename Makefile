@@ -63,10 +63,9 @@ $(SETUP_VENV_STAMP): requirements.lock $(foreach p,$(PY_PROJECTS),$(p)/pyproject
 
 # ---------------------------------------------------------------- parts
 include firmware/firmware.mk
--include sim/sim.mk
--include host/host.mk
--include $(wildcard firmware/port/*/port.mk)
--include $(wildcard tests/*/tests.mk)
+# Every part adds its own rules: sim/*.mk, host/*.mk, firmware/port/*/port.mk,
+# tools/*/*.mk.
+-include $(sort $(wildcard sim/*.mk host/*.mk firmware/port/*/port.mk tools/*/*.mk))
 
 # ---------------------------------------------------------------- test
 test: setup

@@ -118,6 +118,9 @@ void robot_set_can_health(robot_t *robot, const can_health_t *health);
 /* The port reports that the last reset was caused by its hardware watchdog. */
 void robot_note_watchdog_reset(robot_t *robot);
 
+/* Set the odometry pose (the SIL at start-up: its plant may start anywhere). */
+void robot_set_pose(robot_t *robot, fx_t x_m, fx_t y_m, fx_t theta_rad);
+
 void robot_get_snapshot(const robot_t *robot, robot_snapshot_t *out);
 
 #endif
