@@ -1,0 +1,130 @@
+# sim/sil.mk - the C side of the simulation: the DC-motor + body plant
+# (sim/plant), the lockstep software-in-the-loop program that links the real
+# firmware core (sim/sil), the tick benchmark, and their cmocka tests
+# (tests/c/sim/test_*.c, linked with the plant/SIL objects and the core).
+#
+#   make sil-build        $(BUILD)/sim/swipenav-sil, $(BUILD)/sim/swipenav-tick-bench
+#   make test-sim-c       plant/SIL unit tests, plain -O2 and ASan+UBSan
+#   make bench-tick-instructions   callgrind instruction counts per tick
+#
+# Sim code is built with the project's full CWARN (doubles are allowed in sim/,
+# written explicitly as double, so -Wdouble-promotion and -Wconversion need no
+# relaxing; the tests use the same relaxations as firmware.mk's C tests).
+
+SIM_INC := -Isim/plant -Isim/sil
+SIM_OBJ_DIR := $(BUILD)/sim/obj
+SIM_SAN_OBJ_DIR := $(BUILD)/sim/obj-san
+SIM_CFLAGS := $(CSTD) $(CWARN) -O2 -g $(SIM_INC) $(CORE_INC)
+SIM_SAN_CFLAGS := $(CSTD) $(CWARN) -O1 -g $(SAN_FLAGS) $(SIM_INC) $(CORE_INC)
+SIM_HDR := $(wildcard sim/plant/*.h sim/sil/*.h) $(CORE_HDR)
+
+# Plant and file readers: need only hal.h's can_frame_t from the core.
+SIM_BASE_SRC := sim/plant/plant.c sim/sil/conf.c sim/sil/plant_file.c sim/sil/candump.c
+# The world: plant + robot_t of the real core.
+SIM_WORLD_SRC := sim/sil/sil_world.c sim/sil/sil_frames.c
+SIM_BASE_OBJ := $(patsubst sim/%.c,$(SIM_OBJ_DIR)/%.o,$(SIM_BASE_SRC))
+SIM_BASE_SAN_OBJ := $(patsubst sim/%.c,$(SIM_SAN_OBJ_DIR)/%.o,$(SIM_BASE_SRC))
+SIM_WORLD_OBJ := $(patsubst sim/%.c,$(SIM_OBJ_DIR)/%.o,$(SIM_WORLD_SRC))
+SIM_WORLD_SAN_OBJ := $(patsubst sim/%.c,$(SIM_SAN_OBJ_DIR)/%.o,$(SIM_WORLD_SRC))
+SIM_LIB := $(BUILD)/sim/libswipenav_sim.a
+SIM_SAN_LIB := $(BUILD)/sim/libswipenav_sim_san.a
+
+SIL_BIN := $(BUILD)/sim/swipenav-sil
+TICK_BENCH_BIN := $(BUILD)/sim/swipenav-tick-bench
+
+$(SIM_OBJ_DIR)/%.o: sim/%.c $(SIM_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(SIM_CFLAGS) -c $< -o $@
+$(SIM_SAN_OBJ_DIR)/%.o: sim/%.c $(SIM_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(SIM_SAN_CFLAGS) -c $< -o $@
+
+$(SIM_LIB): $(SIM_BASE_OBJ) $(SIM_WORLD_OBJ)
+	@rm -f $@ && ar rcs $@ $^
+$(SIM_SAN_LIB): $(SIM_BASE_SAN_OBJ) $(SIM_WORLD_SAN_OBJ)
+	@rm -f $@ && ar rcs $@ $^
+
+$(SIL_BIN): $(SIM_OBJ_DIR)/sil/main_lockstep.o $(SIM_LIB) $(CORE_LIB)
+	$(CC) $(SIM_CFLAGS) $^ -lm -o $@
+$(TICK_BENCH_BIN): $(SIM_OBJ_DIR)/sil/tick_bench.o $(SIM_LIB) $(CORE_LIB)
+	$(CC) $(SIM_CFLAGS) $^ -lm -o $@
+
+.PHONY: sil-build test-sim-c bench-tick-instructions
+sil-build: $(SIL_BIN) $(TICK_BENCH_BIN)
+
+# ---- tests/c/sim/test_*.c: one cmocka program each, built plain -O2 and with
+# ASan+UBSan. test_sil_*.c also need the SIL world (and so the whole core); the
+# others link the plant/reader objects only.
+SIM_TEST_BASE_SRC := $(sort $(filter-out tests/c/sim/test_sil_%,$(wildcard tests/c/sim/test_*.c)))
+SIM_TEST_WORLD_SRC := $(sort $(wildcard tests/c/sim/test_sil_*.c))
+sim_test_bin = $(patsubst tests/c/sim/%.c,$(BUILD)/tests/$(1)/%,$(2))
+SIM_TEST_BASE_BIN := $(call sim_test_bin,sim-c,$(SIM_TEST_BASE_SRC))
+SIM_TEST_BASE_SAN_BIN := $(call sim_test_bin,sim-c-san,$(SIM_TEST_BASE_SRC))
+SIM_TEST_WORLD_BIN := $(call sim_test_bin,sim-c,$(SIM_TEST_WORLD_SRC))
+SIM_TEST_WORLD_SAN_BIN := $(call sim_test_bin,sim-c-san,$(SIM_TEST_WORLD_SRC))
+SIM_TEST_BIN := $(SIM_TEST_BASE_BIN) $(SIM_TEST_WORLD_BIN)
+SIM_TEST_SAN_BIN := $(SIM_TEST_BASE_SAN_BIN) $(SIM_TEST_WORLD_SAN_BIN)
+SIM_TEST_TMP := $(BUILD)/sim/test-tmp
+SIM_TEST_CFLAGS := $(C_TEST_CFLAGS) -DSWIPENAV_ROOT='"$(ROOT)"' -DSWIPENAV_TMP='"$(SIM_TEST_TMP)"'
+SIM_TEST_LINK = $(CC) $(1) $(SIM_TEST_CFLAGS) $< $(2) -lcmocka -lm -o $@
+
+$(SIM_TEST_BASE_BIN): $(BUILD)/tests/sim-c/%: tests/c/sim/%.c $(SIM_BASE_OBJ) $(SIM_HDR)
+	@mkdir -p $(dir $@)
+	$(call SIM_TEST_LINK,$(SIM_CFLAGS),$(SIM_BASE_OBJ))
+$(SIM_TEST_BASE_SAN_BIN): $(BUILD)/tests/sim-c-san/%: tests/c/sim/%.c $(SIM_BASE_SAN_OBJ) $(SIM_HDR)
+	@mkdir -p $(dir $@)
+	$(call SIM_TEST_LINK,$(SIM_SAN_CFLAGS),$(SIM_BASE_SAN_OBJ))
+$(SIM_TEST_WORLD_BIN): $(BUILD)/tests/sim-c/%: tests/c/sim/%.c $(SIM_LIB) $(CORE_LIB) $(SIM_HDR)
+	@mkdir -p $(dir $@)
+	$(call SIM_TEST_LINK,$(SIM_CFLAGS),$(SIM_LIB) $(CORE_LIB))
+$(SIM_TEST_WORLD_SAN_BIN): $(BUILD)/tests/sim-c-san/%: tests/c/sim/%.c $(SIM_SAN_LIB) $(CORE_SAN_LIB) $(SIM_HDR)
+	@mkdir -p $(dir $@)
+	$(call SIM_TEST_LINK,$(SIM_SAN_CFLAGS),$(SIM_SAN_LIB) $(CORE_SAN_LIB))
+
+test-sim-c: $(SIM_TEST_BIN) $(SIM_TEST_SAN_BIN)
+	@mkdir -p $(SIM_TEST_TMP)
+	@set -e; for t in $(SIM_TEST_BIN) $(SIM_TEST_SAN_BIN); do \
+		echo "== $$t"; UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $$t; done
+
+TEST_C_TARGETS += test-sim-c
+
+# ---- native instruction count per robot_tick (callgrind), 32 obstacles. The
+# measured function is tick_bench_measured_tick (robot_tick only: the plant
+# that moves the robot runs outside it). Thumb-2 cycles are measured on QEMU
+# elsewhere; this is the native x86-64 proxy.
+TICK_BENCH_TICKS := 20000
+TICK_BENCH_OUT := $(BUILD)/bench/tick_instructions.part.json
+
+bench-tick-instructions: $(TICK_BENCH_BIN)
+	@mkdir -p $(BUILD)/bench $(BUILD)/sim/bench
+	@set -e; json="["; sep=""; \
+	for kind in planner velocity; do \
+		out=$(BUILD)/sim/bench/callgrind.$$kind.out; \
+		valgrind --tool=callgrind --toggle-collect=tick_bench_measured_tick \
+			--callgrind-out-file=$$out -q \
+			$(TICK_BENCH_BIN) --kind $$kind --ticks $(TICK_BENCH_TICKS) --quiet; \
+		ir=$$(awk '/^(summary|totals):/ {print $$2; exit}' $$out); \
+		test -n "$$ir" || { echo "bench-tick-instructions: no total in $$out" >&2; exit 1; }; \
+		per=$$(awk -v ir=$$ir -v n=$(TICK_BENCH_TICKS) 'BEGIN {printf "%.1f", ir / n}'); \
+		echo "native instructions per $$kind tick (32 obstacles): $$per"; \
+		if [ $$kind = planner ]; then name=native_instructions_per_planner_tick_32_obstacles; \
+		else name=native_instructions_per_velocity_tick_32_obstacles; fi; \
+		json="$$json$$sep{\"name\": \"$$name\", \"value\": $$per, \"unit\": \"instructions\"}"; sep=", "; \
+	done; \
+	echo "$$json]" > $(TICK_BENCH_OUT); echo "written: $(TICK_BENCH_OUT)"
+
+BENCH_TARGETS += bench-tick-instructions
+
+# ---- end-to-end checks of the swipenav-sil command line (sim/sil/cli_test.sh),
+# on the plain binary and on an ASan+UBSan build of it.
+SIL_SAN_BIN := $(BUILD)/sim/swipenav-sil-san
+$(SIL_SAN_BIN): $(SIM_SAN_OBJ_DIR)/sil/main_lockstep.o $(SIM_SAN_LIB) $(CORE_SAN_LIB)
+	$(CC) $(SIM_SAN_CFLAGS) $^ -lm -o $@
+
+.PHONY: test-sil-cli
+test-sil-cli: $(SIL_BIN) $(SIL_SAN_BIN)
+	@sim/sil/cli_test.sh $(SIL_BIN) $(ROOT)/sim/params/plant.toml $(BUILD)/sim/cli-test $(PY)
+	@UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+		sim/sil/cli_test.sh $(SIL_SAN_BIN) $(ROOT)/sim/params/plant.toml $(BUILD)/sim/cli-test-san $(PY)
+
+TEST_EXTRA_TARGETS += test-sil-cli
