@@ -1,0 +1,139 @@
+"""swipenav-scenario: validate, compile and run scenario files.
+
+    swipenav-scenario check sim/scenarios/*.toml
+    swipenav-scenario compile sim/scenarios/fig5_gesture.toml -o build/scen/fig5
+    swipenav-scenario run sim/scenarios/fig5_gesture.toml -o build/scen/fig5 --engine both
+
+Exit status: 0 done, 1 the SIL failed, 2 bad input (the message names the
+file, the key and what is expected).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from .compare import compare_traces
+from .engines import ENGINES, run_engine
+from .errors import SilError, SimInputError
+from .metrics import compute_metrics
+from .params import DEFAULT_CONFIG_HEADER, DEFAULT_PLANT_FILE, read_plant_file
+from .scenario import Scenario, compile_scenario, final_goal, load_scenario, obstacle_intervals
+
+log = logging.getLogger("swipenav-scenario")
+
+
+def _plant_keys(plant_file: Path) -> dict[str, float] | None:
+    try:
+        return read_plant_file(plant_file)
+    except SimInputError:
+        if plant_file == DEFAULT_PLANT_FILE and not plant_file.exists():
+            log.warning("plant file %s missing: [plant] keys not checked", plant_file)
+            return None
+        raise
+
+
+def _scenario_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, help="scenario file (TOML, see sim/scenarios/ and "
+                                               "swipenav_sim/scenario.py for the format)")
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plant", type=Path, default=DEFAULT_PLANT_FILE,
+                   help="plant parameter file, flat key = number TOML (default: %(default)s)")
+    p.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="swipenav-scenario", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    c = sub.add_parser("check", help="validate scenario files and say what is wrong")
+    c.add_argument("scenarios", nargs="+", type=Path, help="scenario files (TOML)")
+    _common(c)
+
+    c = sub.add_parser("compile", help="write DIR/scenario.conf and DIR/frames.log (the SIL's inputs)")
+    _scenario_arg(c)
+    c.add_argument("-o", "--out", type=Path, required=True, help="output directory (created if missing)")
+    _common(c)
+
+    r = sub.add_parser("run", help="compile, run (SIL and/or reference model), write traces and metrics.json")
+    _scenario_arg(r)
+    r.add_argument("-o", "--out", type=Path, required=True, help="output directory (created if missing)")
+    r.add_argument("--engine", choices=[*ENGINES, "both"], default="sil",
+                   help="sil: the fixed-point firmware in the lockstep SIL; reference: the float64 "
+                        "reference model; both: both plus their path deviation (default: %(default)s)")
+    r.add_argument("--sil", type=Path, default=None,
+                   help="SIL binary (default: $SWIPENAV_SIL, else build/sim/swipenav-sil)")
+    r.add_argument("--config-header", type=Path, default=DEFAULT_CONFIG_HEADER,
+                   help="firmware configuration header the reference model reads its gains from "
+                        "(default: %(default)s)")
+    r.add_argument("--trace-every", type=int, default=10, metavar="N",
+                   help="one trace row every N ticks of 1 ms (default: %(default)s)")
+    r.add_argument("--robot-radius", type=float, default=0.0, metavar="M",
+                   help="subtract this radius [m] from the obstacle clearance (default: 0, the "
+                        "robot's centre)")
+    r.add_argument("--plot", action="store_true", help="also write DIR/path.png")
+    _common(r)
+    return ap
+
+
+def _metrics_doc(sc: Scenario, runs: dict, robot_radius: float) -> dict:
+    doc: dict = {"scenario": sc.name, "source": sc.source, "engines": {}}
+    for name, run in runs.items():
+        m = compute_metrics(run.trace, obstacle_intervals(sc), final_goal(sc), robot_radius_m=robot_radius)
+        doc["engines"][name] = {**m.as_dict(), "sim_s": run.sim_s, "wall_s": run.wall_s,
+                                "trace": str(run.trace_path)}
+    if "sil" in runs and "reference" in runs:
+        doc["comparison"] = compare_traces(runs["sil"].trace, runs["reference"].trace).as_dict()
+    return doc
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+                        format="%(name)s: %(levelname)s: %(message)s")
+    try:
+        keys = _plant_keys(args.plant)
+        if args.cmd == "check":
+            for f in args.scenarios:
+                sc = load_scenario(f, keys)
+                print(f"{f}: ok ({sc.name}: {len(sc.obstacles)} obstacles, {len(sc.timeline)} timeline events)")
+            return 0
+        sc = load_scenario(args.scenario, keys)
+        compiled = compile_scenario(sc, args.out)
+        if args.cmd == "compile":
+            print(f"wrote {compiled.conf_path} and {compiled.frames_path}")
+            return 0
+        if args.trace_every < 1:
+            raise SimInputError(f"--trace-every {args.trace_every}: expected an integer >= 1")
+        engines = ENGINES if args.engine == "both" else (args.engine,)
+        runs = {e: run_engine(e, compiled, args.out, plant_file=args.plant, config_header=args.config_header,
+                              sil=args.sil, trace_every=args.trace_every) for e in engines}
+        doc = _metrics_doc(sc, runs, args.robot_radius)
+        (args.out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+        if args.plot:
+            from .plot import plot_run
+            styles = {"sil": "-", "reference": "--"}
+            plot_run(args.out / "path.png", [(e, r.trace, styles[e]) for e, r in runs.items()],
+                     obstacle_intervals(sc), sc.start[:2], final_goal(sc), sc.name)
+        print(json.dumps(doc, indent=2))
+        return 0
+    except SimInputError as exc:
+        print(f"swipenav-scenario: {exc}", file=sys.stderr)
+        return 2
+    except SilError as exc:
+        print(f"swipenav-scenario: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"swipenav-scenario: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,604 @@
+"""Float64 reference model of the whole robot: plant, wheel PI loops,
+odometry, potential planner, path follower and command handling.
+
+Written from the paper and design NOTES.md, independently of the C code, to
+check the fixed-point firmware running in the SIL (golden tests). It takes
+exactly the SIL's inputs (scenario.conf + frames.log, decoded with
+swipenav_host.protocol, so both engines see the same quantised values) and
+writes the SIL's trace columns.
+
+Lockstep as the SIL (sim/sil/sil_world.h): step k >= 1 integrates the plant
+over the last millisecond with the voltages of tick k-1, delivers the frames
+due (t <= k ms), then runs robot tick k. The inner loop is scalar float64
+Python (numpy only holds the trace: for 2-vectors numpy's per-call overhead
+would make the model slower, not more exact).
+
+Model:
+
+* Plant, eq. (3) with NOTES section 2's corrections. In the modal
+  coordinates s = (w_R + w_L)/2 and d = (w_R - w_L)/2 the corrected mass
+  matrix [[a, b], [b, a]] (a = Mr^2/4 + Ir^2/L^2 + J, b = Mr^2/4 - Ir^2/L^2)
+  decouples into (a+b) s' = -c s + k u_s and (a-b) d' = -c d + k u_d with
+  c = n^2 K_b K_t / R_m, k = n K_t / R_m. With the voltages held over the
+  tick this is solved exactly (exponentials), wheel angles too; the heading is
+  exactly r/L (theta_R - theta_L) + const; x, y integrate v cos/sin(heading)
+  with Simpson's rule over the tick (error O(h^5)). Deliberately a different
+  integrator from the SIL's RK4 so the golden tests also check the plant.
+* Encoders: floor(wheel angle * counts_per_rev / 2 pi) (a quadrature decoder
+  reports the last edge passed).
+* Odometry: dead reckoning from count differences with eqs. (1)-(2), heading
+  from the accumulated count difference (as the firmware); wheel speed from
+  the firmware's documented estimator (see SpeedEstimator).
+* Wheel PI (1 kHz), conditional-integration anti-windup, saturation at
+  +-u_max, the same gains as the firmware (robot_config.h); active in
+  RUNNING, GOAL_REACHED (set point 0) and STOPPED (set point 0), reset and
+  0 V in IDLE and FAULT.
+* Planner (eqs. 8-11, every planner_divider ticks): grad P = w_g (g - p)/d_g^3
+  + w_o sum_i n_i / d_i^2 with n_i the unit vector from obstacle i's nearest
+  point to p; the robot follows +grad P (NOTES: the printed -grad P is a sign
+  slip). Distances below d_min are clamped to d_min.
+* Follower (eqs. 12-18): q = 1, v = K_q (paper mode) or slowed linearly inside
+  slow_radius to min_speed (practical mode), phi = wrap(atan2(dir) - theta),
+  dv = K_phi phi, v_R,L = v +- dv, wheel refs v_R,L / r; inside the goal
+  tolerance everything stops and the state becomes goal_reached.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Sequence
+
+import can
+import numpy as np
+
+from swipenav_host import protocol
+
+from .errors import SimInputError
+from .params import DEFAULT_CONFIG_HEADER, HeaderDefines, PlantParams, parse_header_defines
+from .scenario import TimedFrame
+from .trace import COLUMNS, STATE_FAULT, STATE_GOAL_REACHED, STATE_IDLE, STATE_RUNNING, STATE_STOPPED, Trace
+
+TWO_PI = 2.0 * math.pi
+DT = 1e-3
+
+
+# ---------------------------------------------------------------- firmware config
+
+# Reference-model parameter -> macro of robot_config.h (or odometry.h).
+CONFIG_DEFINES: dict[str, str] = {
+    "kp": "ROBOT_CFG_WHEEL_KP",
+    "ki": "ROBOT_CFG_WHEEL_KI",
+    "u_max": "ROBOT_CFG_WHEEL_U_MAX_V",
+    "planner_divider": "ROBOT_CFG_PLANNER_DIVIDER",
+    "w_g": "ROBOT_CFG_W_G",
+    "w_o": "ROBOT_CFG_W_O",
+    "k_q": "ROBOT_CFG_K_Q",
+    "k_phi": "ROBOT_CFG_K_PHI",
+    "goal_tolerance": "ROBOT_CFG_GOAL_TOLERANCE_M",
+    "slow_radius": "ROBOT_CFG_SLOW_RADIUS_M",
+    "min_speed": "ROBOT_CFG_MIN_SPEED_MPS",
+    "default_follow_mode": "ROBOT_CFG_FOLLOW_MODE",
+    "wheel_radius": "ROBOT_CFG_WHEEL_RADIUS_M",
+    "wheel_base": "ROBOT_CFG_WHEEL_BASE_M",
+    "counts_per_rev": "ROBOT_CFG_ENCODER_COUNTS_PER_WHEEL_REV",
+    "heartbeat_timeout_ms": "ROBOT_CFG_HEARTBEAT_TIMEOUT_MS",
+    "stall_ms": "ROBOT_STALL_MS",
+    "stall_speed": "ROBOT_STALL_SPEED_RADPS",
+}
+ODOMETRY_DEFINES: dict[str, str] = {"speed_window": "ODOMETRY_SPEED_WINDOW"}
+
+
+@dataclass(frozen=True)
+class FirmwareConfig:
+    """The firmware parameters the model needs, as the firmware holds them
+    (fixed-point constants rounded to Q16.16, so the model does not differ
+    from the firmware by a parameter rounding). Units: V/(rad/s), V/rad, V,
+    m/s, m/s/rad, m, counts per wheel turn, ticks.
+
+    wheel_radius / wheel_base / counts_per_rev are the firmware's idea of the
+    geometry (odometry, wheel set points); the plant has its own (plant.toml),
+    so a plant override models a mis-calibrated robot."""
+
+    kp: float
+    ki: float
+    u_max: float
+    planner_divider: int
+    w_g: float
+    w_o: float
+    k_q: float
+    k_phi: float
+    goal_tolerance: float
+    slow_radius: float
+    min_speed: float
+    default_follow_mode: int
+    wheel_radius: float
+    wheel_base: float
+    counts_per_rev: int
+    heartbeat_timeout_ms: int
+    stall_ms: int
+    stall_speed: float
+    speed_window: int
+    d_min: float  # planner distance floor [m] (PLANNER_MIN_DISTANCE_M, planner.h)
+
+    @classmethod
+    def from_header(cls, path: str | Path = DEFAULT_CONFIG_HEADER) -> "FirmwareConfig":
+        """Read robot_config.h and, next to it, odometry.h and planner.h; SimInputError
+        naming the macro when one is missing or unreadable."""
+        p = Path(path)
+        vals: dict[str, float] = {}
+        for header, names in ((p, CONFIG_DEFINES), (p.parent / "odometry.h", ODOMETRY_DEFINES)):
+            defs: HeaderDefines = parse_header_defines(header)
+            for attr, macro in names.items():
+                vals[attr] = defs.get(macro).fx
+        # planner.h writes its distance floor as a raw Q16.16 count: ((fx_t)66)
+        vals["d_min"] = parse_header_defines(p.parent / "planner.h").get("PLANNER_MIN_DISTANCE_M").value / 65536.0
+        ints = ("planner_divider", "default_follow_mode", "counts_per_rev", "speed_window", "heartbeat_timeout_ms",
+                "stall_ms")
+        kw = {k: (int(v) if k in ints else v) for k, v in vals.items()}
+        return cls(**kw)  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------- plant
+
+class Plant:
+    """Exact-in-time solution of eq. (3) under zero-order-hold voltages."""
+
+    def __init__(self, p: PlantParams, x: float, y: float, theta: float) -> None:
+        self.p = p
+        r, L = p.r, p.wheel_base
+        a = p.mass * r * r / 4.0 + p.inertia * r * r / (L * L) + p.j
+        b = p.mass * r * r / 4.0 - p.inertia * r * r / (L * L)
+        c = p.n * p.n * p.kb * p.kt / p.rm
+        k = p.n * p.kt / p.rm
+        self.gain = k / c  # steady-state rad/s per volt = 1/(n K_b)
+        # Mode constants for a full tick h and half a tick.
+        self._modes = []
+        for m in (a + b, a - b):
+            lam = c / m
+            self._modes.append((lam, math.exp(-lam * DT), math.exp(-lam * DT / 2)))
+        self.s = 0.0  # (w_R + w_L)/2
+        self.d = 0.0  # (w_R - w_L)/2
+        self.theta_r = 0.0
+        self.theta_l = 0.0
+        self.x, self.y, self.heading = x, y, theta
+        self.u_r = self.u_l = 0.0
+
+    @property
+    def w_r(self) -> float:
+        return self.s + self.d
+
+    @property
+    def w_l(self) -> float:
+        return self.s - self.d
+
+    def encoder_counts(self) -> tuple[int, int]:
+        cpr = self.p.counts_per_rev / TWO_PI
+        return math.floor(self.theta_r * cpr), math.floor(self.theta_l * cpr)
+
+    def step(self, u_r: float, u_l: float) -> None:
+        sup = self.p.supply
+        u_r = min(max(u_r, -sup), sup)
+        u_l = min(max(u_l, -sup), sup)
+        self.u_r, self.u_l = u_r, u_l
+        r, L = self.p.r, self.p.wheel_base
+        (lam_s, es, es2), (lam_d, ed, ed2) = self._modes
+        s_inf = self.gain * (u_r + u_l) / 2.0
+        d_inf = self.gain * (u_r - u_l) / 2.0
+        s0, d0 = self.s, self.d
+        # Mode values at h/2 and h, and their integrals (angle increments).
+        s_half = s_inf + (s0 - s_inf) * es2
+        d_half = d_inf + (d0 - d_inf) * ed2
+        s_end = s_inf + (s0 - s_inf) * es
+        d_end = d_inf + (d0 - d_inf) * ed
+        int_s_half = s_inf * DT / 2 + (s0 - s_inf) * (1.0 - es2) / lam_s
+        int_d_half = d_inf * DT / 2 + (d0 - d_inf) * (1.0 - ed2) / lam_d
+        int_s = s_inf * DT + (s0 - s_inf) * (1.0 - es) / lam_s
+        int_d = d_inf * DT + (d0 - d_inf) * (1.0 - ed) / lam_d
+        # heading = heading0 + (r/L) * (dtheta_R - dtheta_L) = heading0 + 2 r/L int d
+        h0 = self.heading
+        h_half = h0 + 2.0 * r / L * int_d_half
+        h_end = h0 + 2.0 * r / L * int_d
+        v0, v_half, v_end = r * s0, r * s_half, r * s_end
+        self.x += DT / 6.0 * (v0 * math.cos(h0) + 4.0 * v_half * math.cos(h_half) + v_end * math.cos(h_end))
+        self.y += DT / 6.0 * (v0 * math.sin(h0) + 4.0 * v_half * math.sin(h_half) + v_end * math.sin(h_end))
+        self.heading = h_end
+        self.theta_r += int_s + int_d
+        self.theta_l += int_s - int_d
+        self.s, self.d = s_end, d_end
+
+
+# ---------------------------------------------------------------- firmware model
+
+def wrap(a: float) -> float:
+    """Wrap an angle into (-pi, pi]."""
+    a = math.fmod(a + math.pi, TWO_PI)
+    if a <= 0.0:
+        a += TWO_PI
+    return a - math.pi
+
+
+class WheelPI:
+    """PI velocity loop, 1 kHz, conditional-integration anti-windup."""
+
+    def __init__(self, kp: float, ki: float, u_max: float) -> None:
+        self.kp, self.ki, self.u_max = kp, ki, u_max
+        self.integral = 0.0
+
+    def reset(self) -> None:
+        self.integral = 0.0
+
+    def step(self, ref: float, meas: float) -> float:
+        e = ref - meas
+        u_p = self.kp * e
+        i_new = min(max(self.integral + self.ki * e * DT, -self.u_max), self.u_max)
+        u = u_p + i_new
+        if (u > self.u_max and e > 0) or (u < -self.u_max and e < 0):
+            if (e > 0 and i_new > self.integral) or (e < 0 and i_new < self.integral):
+                i_new = self.integral
+            u = u_p + i_new
+        self.integral = i_new
+        return min(max(u, -self.u_max), self.u_max)
+
+
+class SpeedEstimator:
+    """Wheel speed from encoder counts as odometry.c documents it: a boxcar
+    over the last `window` ticks, speed = (count(k) - count(k - N)) 2 pi /
+    (cpr N 1 ms), the exact mean speed of the last N ms."""
+
+    def __init__(self, counts_per_rev: int, window: int, count0: int) -> None:
+        self.scale = TWO_PI / (counts_per_rev * window * DT)
+        self.hist = [count0] * window
+        self.idx = 0
+
+    def update(self, count: int) -> float:
+        old = self.hist[self.idx]
+        self.hist[self.idx] = count
+        self.idx = (self.idx + 1) % len(self.hist)
+        return (count - old) * self.scale
+
+
+class Odometry:
+    """Dead reckoning with eqs. (1)-(2) from encoder count differences, with
+    the firmware's geometry (cfg). Heading from the accumulated count
+    difference since the last pose set (no accumulated rounding), position by
+    the midpoint rule."""
+
+    def __init__(self, cfg: FirmwareConfig, counts: tuple[int, int], x: float, y: float, theta: float) -> None:
+        self.r, self.L = cfg.wheel_radius, cfg.wheel_base
+        self.rad_per_count = TWO_PI / cfg.counts_per_rev
+        self.last = counts
+        self.est_r = SpeedEstimator(cfg.counts_per_rev, cfg.speed_window, counts[0])
+        self.est_l = SpeedEstimator(cfg.counts_per_rev, cfg.speed_window, counts[1])
+        self.w_r = self.w_l = 0.0
+        self.v = self.omega = 0.0
+        self.set_pose(x, y, theta)
+
+    def set_pose(self, x: float, y: float, theta: float) -> None:
+        self.x, self.y, self.theta0, self.diff = x, y, wrap(theta), 0
+        self.theta = self.theta0
+
+    def update(self, counts: tuple[int, int]) -> None:
+        r, L = self.r, self.L
+        dr = counts[0] - self.last[0]
+        dl = counts[1] - self.last[1]
+        self.last = counts
+        ds = r * self.rad_per_count * (dr + dl) / 2.0  # eq. (1) times dt
+        theta_old = self.theta0 + r * self.rad_per_count * self.diff / L
+        self.diff += dr - dl
+        theta_new = self.theta0 + r * self.rad_per_count * self.diff / L  # eq. (2), exact in counts
+        mid = 0.5 * (theta_old + theta_new)
+        self.x += ds * math.cos(mid)
+        self.y += ds * math.sin(mid)
+        self.theta = wrap(theta_new)
+        self.w_r = self.est_r.update(counts[0])
+        self.w_l = self.est_l.update(counts[1])
+        self.v = r * (self.w_r + self.w_l) / 2.0  # eq. (1)
+        self.omega = r * (self.w_r - self.w_l) / L  # eq. (2)
+
+
+@dataclass
+class Obst:
+    shape: int  # 0 circle, 1 box
+    x: float
+    y: float
+    hx: float
+    hy: float
+
+
+def planner_direction(obstacles: Sequence[Obst], goal: tuple[float, float], w_g: float, w_o: float,
+                      px: float, py: float, d_min: float) -> tuple[float, float] | None:
+    """Unit vector of +grad P, eqs. (8)-(11) with the sign of NOTES section 2;
+    None when grad P vanishes (on the goal)."""
+    gx, gy = goal[0] - px, goal[1] - py
+    dg = math.hypot(gx, gy)
+    if dg == 0.0:
+        return None
+    dg = max(dg, d_min)
+    # grad(w_g / d_g) = w_g (g - p) / d_g^3
+    ax = w_g * gx / dg ** 3
+    ay = w_g * gy / dg ** 3
+    if w_o != 0.0:
+        for ob in obstacles:
+            if ob.shape == 0:
+                ux, uy = px - ob.x, py - ob.y
+                dc = math.hypot(ux, uy)
+                d = dc - ob.hx
+                if dc > 0.0:
+                    ux, uy = ux / dc, uy / dc
+                else:
+                    ux, uy = 1.0, 0.0
+            else:
+                qx = min(max(px, ob.x - ob.hx), ob.x + ob.hx)
+                qy = min(max(py, ob.y - ob.hy), ob.y + ob.hy)
+                ux, uy = px - qx, py - qy
+                d = math.hypot(ux, uy)
+                if d > 0.0:
+                    ux, uy = ux / d, uy / d
+                else:  # inside: away from the centre
+                    ux, uy = px - ob.x, py - ob.y
+                    n = math.hypot(ux, uy)
+                    ux, uy = (ux / n, uy / n) if n > 0 else (1.0, 0.0)
+            d = max(d, d_min)
+            # grad(-w_o / d) = w_o grad(d) / d^2, grad(d) = unit vector away
+            ax += w_o * ux / (d * d)
+            ay += w_o * uy / (d * d)
+    n = math.hypot(ax, ay)
+    if n == 0.0 or not math.isfinite(n):
+        return None
+    return ax / n, ay / n
+
+
+class RobotModel:
+    """Command handling, state machine, planner and follower, the firmware's
+    rules (robot.c's header comment and the DBC comments):
+
+    * a command is checked completely (DLC, DBC ranges, semantics) before
+      anything changes; a rejected one only counts a reject;
+    * accepted weights are staged and applied at the next planner step;
+    * IDLE --start (needs a goal)--> RUNNING --at goal--> GOAL_REACHED (wheels
+      held at 0 rad/s); stop -> STOPPED (braked to 0 rad/s); reset -> IDLE
+      (pose 0, weights and follow mode to defaults, PI reset); a start while
+      not RUNNING resets the PI integrators;
+    * heartbeat watchdog: armed by the first Heartbeat; after
+      heartbeat_timeout ms without one, w_o reverts to the default (a staged
+      w_o is dropped);
+    * a wheel PI saturated while the wheel turns slower than the stall speed
+      for stall_ms -> FAULT (0 V, start refused)."""
+
+    def __init__(self, cfg: FirmwareConfig, node_id: int) -> None:
+        self.cfg = cfg
+        self.node_id = node_id
+        self.state = STATE_IDLE
+        self.follow_mode = cfg.default_follow_mode
+        self.w_g, self.w_o = cfg.w_g, cfg.w_o
+        self.staged_w_g: float | None = None
+        self.staged_w_o: float | None = None
+        self.goal: tuple[float, float] | None = None
+        self.obstacles: dict[int, Obst] = {}
+        self.ref_r = self.ref_l = 0.0
+        self.rejects = 0
+        self.reset_requested = False  # the simulator resets odometry and PI
+        self.pi_reset_requested = False
+        self.time_ms = 0
+        self.watchdog_armed = False
+        self.heartbeat_ok = False
+        self.last_heartbeat_ms = 0
+
+    def _reject(self) -> bool:
+        self.rejects += 1
+        return False
+
+    def on_frame(self, frame: can.Message) -> bool:
+        """Apply one received frame; False when it is rejected or ignored."""
+        if frame.is_extended_id or frame.is_remote_frame or frame.is_error_frame:
+            return False
+        node, _cmd = protocol.split_can_id(frame.arbitration_id)
+        if node != self.node_id:
+            return False
+        try:
+            dec = protocol.decode(frame)
+        except protocol.ProtocolError:  # wrong length for a known id
+            msg_name = _name_of_id(frame.arbitration_id)
+            return self._reject() if msg_name in _OPERATOR_MSGS else False
+        if dec is None or dec.name not in _OPERATOR_MSGS:
+            return False  # unknown id or a robot -> host frame
+        msg = protocol.message(dec.name)
+        s = dec.signals
+        for sig in msg.signals:
+            if sig.minimum is not None and sig.maximum is not None and \
+                    not sig.minimum - 1e-9 <= s[sig.name] <= sig.maximum + 1e-9:
+                return self._reject()
+        name = dec.name
+        if name == "SetWeights":
+            if not s["set_w_o"] and not s["set_w_g"]:
+                return self._reject()
+            if s["set_w_o"]:
+                self.staged_w_o = float(s["w_o"])
+            if s["set_w_g"]:
+                self.staged_w_g = float(s["w_g"])
+        elif name == "SetGoal":
+            self.goal = (float(s["goal_x"]), float(s["goal_y"]))
+        elif name == "ObstacleSet":
+            if s["shape"] == 0 and s["half_y"] != 0:
+                return self._reject()
+            self.obstacles[int(s["index"])] = Obst(int(s["shape"]), float(s["x"]), float(s["y"]),
+                                                   float(s["half_x"]), float(s["half_y"]))
+        elif name == "ObstacleRemove":
+            if s["all"]:
+                if s["index"] != 0:
+                    return self._reject()
+                self.obstacles.clear()
+            elif int(s["index"]) in self.obstacles:
+                del self.obstacles[int(s["index"])]
+            else:
+                return self._reject()
+        elif name == "Command":
+            c = int(s["command"])
+            if c == 1:  # start
+                if self.goal is None or self.state == STATE_FAULT:
+                    return self._reject()
+                if s["follow_mode"]:
+                    self.follow_mode = int(s["follow_mode"])
+                if self.state != STATE_RUNNING:
+                    self.pi_reset_requested = True
+                    self.state = STATE_RUNNING
+            elif c == 2:  # stop
+                self.ref_r = self.ref_l = 0.0
+                if self.state != STATE_FAULT:
+                    self.state = STATE_STOPPED
+            else:  # reset
+                self.state = STATE_IDLE
+                self.follow_mode = self.cfg.default_follow_mode
+                self.w_g, self.w_o = self.cfg.w_g, self.cfg.w_o
+                self.staged_w_g = self.staged_w_o = None
+                self.ref_r = self.ref_l = 0.0
+                self.reset_requested = True
+                self.pi_reset_requested = True
+        elif name == "Heartbeat":
+            self.watchdog_armed = True
+            self.heartbeat_ok = True
+            self.last_heartbeat_ms = self.time_ms
+        return True
+
+    def watchdog(self) -> None:
+        if self.watchdog_armed and self.heartbeat_ok and \
+                self.time_ms - self.last_heartbeat_ms >= self.cfg.heartbeat_timeout_ms:
+            self.heartbeat_ok = False
+            self.w_o = self.cfg.w_o
+            self.staged_w_o = None
+
+    def plan(self, x: float, y: float, theta: float) -> None:
+        """Planner step (eqs. 8-11) and follower step (eqs. 12-18)."""
+        cfg = self.cfg
+        if self.staged_w_o is not None:
+            self.w_o, self.staged_w_o = self.staged_w_o, None
+        if self.staged_w_g is not None:
+            self.w_g, self.staged_w_g = self.staged_w_g, None
+        if self.state != STATE_RUNNING or self.goal is None:
+            return
+        dg = math.hypot(self.goal[0] - x, self.goal[1] - y)
+        if dg < cfg.goal_tolerance:
+            self.state = STATE_GOAL_REACHED
+            self.ref_r = self.ref_l = 0.0
+            return
+        direction = planner_direction(list(self.obstacles.values()), self.goal, self.w_g, self.w_o, x, y, cfg.d_min)
+        if direction is None:
+            self.ref_r = self.ref_l = 0.0
+            return
+        v = cfg.k_q  # eq. (16) with q = 1 (eq. 12)
+        if self.follow_mode == 2 and dg < cfg.slow_radius:
+            v = max(cfg.min_speed, cfg.k_q * dg / cfg.slow_radius)
+        phi = wrap(math.atan2(direction[1], direction[0]) - theta)  # eqs. (13)-(15), Rot(-theta)
+        dv = cfg.k_phi * phi  # eq. (17)
+        self.ref_r = (v + dv) / cfg.wheel_radius  # eq. (18), wheel set points [rad/s]
+        self.ref_l = (v - dv) / cfg.wheel_radius
+
+
+_OPERATOR_MSGS = ("SetWeights", "SetGoal", "ObstacleSet", "ObstacleRemove", "Command", "Heartbeat")
+
+
+def _name_of_id(arbitration_id: int) -> str | None:
+    _node, cmd = protocol.split_can_id(arbitration_id)
+    try:
+        return protocol.load_database().get_message_by_frame_id(cmd).name
+    except KeyError:
+        return None
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    duration_s: float
+    start: tuple[float, float, float]
+    node_id: int
+    stop_at_goal: bool
+    settle_s: float
+
+    @classmethod
+    def from_conf(cls, conf: dict[str, float]) -> "RunConfig":
+        if "duration_s" not in conf:
+            raise SimInputError("scenario conf lacks duration_s")
+        return cls(duration_s=conf["duration_s"],
+                   start=(conf.get("start_x_m", 0.0), conf.get("start_y_m", 0.0), conf.get("start_theta_rad", 0.0)),
+                   node_id=int(conf.get("node_id", 0)), stop_at_goal=bool(conf.get("stop_at_goal", 0)),
+                   settle_s=conf.get("settle_s", 0.0))
+
+
+def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantParams, cfg: FirmwareConfig,
+             trace_every: int = 10) -> Trace:
+    """Run the reference model; one trace row at t = 0 and then every
+    trace_every ticks (and at the last tick).
+
+    Lockstep as the SIL (sim/sil/sil_world.h): step k >= 1 integrates the plant
+    over [(k-1) ms, k ms] with the voltages of the previous tick, delivers the
+    frames due (t_frame <= k ms), then runs robot tick k at t = k ms."""
+    if trace_every < 1:
+        raise SimInputError(f"trace_every {trace_every} must be >= 1")
+    x0, y0, th0 = run.start
+    plant = Plant(plant_params, x0, y0, th0)
+    odo = Odometry(cfg, plant.encoder_counts(), x0, y0, th0)
+    robot = RobotModel(cfg, run.node_id)
+    pi_r = WheelPI(cfg.kp, cfg.ki, cfg.u_max)
+    pi_l = WheelPI(cfg.kp, cfg.ki, cfg.u_max)
+    n_ticks = int(round(run.duration_s / DT))
+    settle_ticks = int(round(run.settle_s / DT))
+    fi = 0
+    goal_tick: int | None = None
+    u_r = u_l = 0.0
+    stalled = 0
+    r_p, L_p = plant_params.r, plant_params.wheel_base
+    rows: list[list[float]] = []
+
+    def row(t: float) -> list[float]:
+        return [t, plant.x, plant.y, wrap(plant.heading), odo.x, odo.y, odo.theta,
+                r_p * plant.s, 2.0 * r_p * plant.d / L_p, plant.w_r, plant.w_l, plant.u_r, plant.u_l,
+                robot.w_o, robot.w_g, float(robot.state)]
+
+    rows.append(row(0.0))
+    for k in range(1, n_ticks + 1):
+        plant.step(u_r, u_l)
+        t = k * DT
+        while fi < len(frames) and frames[fi].t <= t + 1e-9:
+            robot.on_frame(frames[fi].frame)
+            if robot.reset_requested:
+                robot.reset_requested = False
+                odo.set_pose(0.0, 0.0, 0.0)
+            if robot.pi_reset_requested:
+                robot.pi_reset_requested = False
+                pi_r.reset()
+                pi_l.reset()
+            fi += 1
+        # robot tick k: odometry, planner + follower every planner_divider ticks, PI
+        robot.time_ms = k
+        odo.update(plant.encoder_counts())
+        if k % cfg.planner_divider == 0:
+            robot.plan(odo.x, odo.y, odo.theta)
+        if robot.state in (STATE_RUNNING, STATE_GOAL_REACHED, STATE_STOPPED):
+            u_r = pi_r.step(robot.ref_r, odo.w_r)
+            u_l = pi_l.step(robot.ref_l, odo.w_l)
+            slow = (abs(u_r) >= cfg.u_max and abs(odo.w_r) < cfg.stall_speed) or \
+                   (abs(u_l) >= cfg.u_max and abs(odo.w_l) < cfg.stall_speed)
+            stalled = stalled + 1 if slow else 0
+            if stalled >= cfg.stall_ms:
+                robot.state = STATE_FAULT
+                robot.ref_r = robot.ref_l = 0.0
+                pi_r.reset()
+                pi_l.reset()
+                u_r = u_l = 0.0
+        else:
+            pi_r.reset()
+            pi_l.reset()
+            u_r = u_l = 0.0
+            stalled = 0
+        robot.watchdog()
+        last = k == n_ticks
+        if robot.state == STATE_GOAL_REACHED and goal_tick is None:
+            goal_tick = k
+        if run.stop_at_goal and goal_tick is not None and k - goal_tick >= settle_ticks:
+            last = True
+        if k % trace_every == 0 or last:
+            rows.append(row(t))
+        if last:
+            break
+    return Trace(np.array(rows, dtype=np.float64).reshape(-1, len(COLUMNS)))

@@ -1,0 +1,605 @@
+"""Scenario files (sim/scenarios/*.toml): format, validation and compiler.
+
+A scenario is what a person writes to describe one simulated run: the start
+pose, the goal, the obstacle table, the potential weights of eq. (10), the
+follow mode and a timeline of operator commands (weight changes as a gesture
+would send them, goal changes, stop/start, raw frames for malformed-frame
+tests). ``compile_scenario`` turns it into the two inputs of the lockstep SIL
+(and of the float reference model):
+
+* ``scenario.conf``: flat ``key = value`` lines (duration_s, start pose,
+  node_id, stop_at_goal, settle_s, ``plant.<key>`` overrides);
+* ``frames.log``: candump ``-l`` lines ``(T) can0 ID#DATA`` with T in seconds
+  from the start of the run. Every frame is encoded with
+  ``swipenav_host.protocol.encode`` (the DBC), except the raw ``frame``
+  events, which are copied as written.
+
+Setup frames all carry t = 0 in this order: SetWeights (if a [weights] table
+is given), one ObstacleSet per obstacle (table index = list position), SetGoal,
+then Command start with the follow mode (unless ``autostart = false``).
+
+Format (every key except name, duration_s and [goal] is optional). TOML
+rule to remember: a key written after a [table] header belongs to that
+table, so the top-level keys (timeline included) come first::
+
+    name = "fig5_gesture"
+    description = "free text"
+    duration_s = 30.0          # length of the run [s], 0 < d <= 3600
+    node_id = 1                # CAN node id 0..63 (default 1)
+    stop_at_goal = true        # SIL ends the run settle_s after goal_reached
+    settle_s = 0.5             # [s], default 0.5
+    follow_mode = "paper"      # "paper" (v = K_q, eq. 16) or "practical"
+    autostart = true           # send Command start at t = 0
+    timeline = [               # operator commands, each at time t [s]
+      {t = 5.0, w_o = 0.2},    # SetWeights (w_o and/or w_g)
+      {t = 7.0, w_o = 1.0},
+      {t = 9.0, goal = {x = 4.0, y = 1.0}},            # SetGoal
+      {t = 10.0, command = "stop"},                    # start/stop/reset
+      {t = 11.0, command = "start", follow_mode = "practical"},
+      {t = 12.0, obstacle = {index = 3, shape = "circle", x = 1, y = 1, radius = 0.2}},
+      {t = 13.0, remove_obstacle = 3},                 # or "all"
+      {t = 14.0, heartbeat = 0},                       # Heartbeat counter 0..255
+      {t = 15.0, frame = "021#0102"},                  # raw frame, id#hexdata
+    ]
+
+    [start]                    # initial pose of plant and odometry
+    x = 0.0                    # [m]
+    y = 0.0                    # [m]
+    theta = 0.0                # [rad], counter-clockwise from +x
+
+    [goal]                     # eq. (8) goal [m]
+    x = 5.0
+    y = 0.0
+
+    [weights]                  # eq. (10); a missing key keeps the firmware default
+    w_g = 40.0
+    w_o = 1.0
+
+    [plant]                    # overrides of sim/params/plant.toml keys (> 0;
+    mass_kg = 2.0              # integer where the plant file has an integer)
+
+    [[obstacles]]              # up to 32; circle (radius) or axis-aligned box
+    shape = "box"              # (half_x, half_y); table index = list position
+    x = 2.5
+    y = 0.1
+    half_x = 0.25
+    half_y = 0.25
+
+Value ranges are the DBC's signal limits (positions +-30 m, half sizes
+0..4 m, w_o 0..50, w_g 0.01..500); events are sorted by t (equal times keep
+file order).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import can
+
+from swipenav_host import protocol
+
+from .errors import ScenarioError
+
+MAX_OBSTACLES = 32
+MAX_DURATION_S = 3600.0
+DEFAULT_NODE_ID = 1
+DEFAULT_SETTLE_S = 0.5
+CAN_CHANNEL = "can0"
+
+FOLLOW_MODES = {"paper": 1, "practical": 2}
+COMMANDS = {"start": 1, "stop": 2, "reset": 3}
+SHAPES = {"circle": 0, "box": 1}
+
+_TOP_KEYS = {
+    "name", "description", "duration_s", "node_id", "stop_at_goal", "settle_s",
+    "follow_mode", "autostart", "start", "goal", "weights", "plant", "obstacles", "timeline",
+}
+_NAME_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
+_RAW_FRAME_RE = re.compile(r"^([0-9A-Fa-f]{1,3})#((?:[0-9A-Fa-f]{2}){0,8})$")
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One obstacle table entry. Circle: half_x is the radius, half_y is 0."""
+
+    shape: str  # "circle" | "box"
+    x: float
+    y: float
+    half_x: float
+    half_y: float
+
+    def signals(self, index: int) -> dict[str, float | int]:
+        return {"index": index, "shape": SHAPES[self.shape], "x": self.x, "y": self.y,
+                "half_x": self.half_x, "half_y": self.half_y}
+
+
+@dataclass(frozen=True)
+class Event:
+    """One timeline entry: kind is weights, goal, command, obstacle,
+    remove_obstacle, heartbeat or frame; data holds the kind's values."""
+
+    t: float
+    kind: str
+    data: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    source: str
+    name: str
+    description: str
+    duration_s: float
+    node_id: int
+    stop_at_goal: bool
+    settle_s: float
+    follow_mode: str
+    autostart: bool
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    w_g: float | None
+    w_o: float | None
+    plant: Mapping[str, float | int]
+    obstacles: tuple[Obstacle, ...]
+    timeline: tuple[Event, ...] = field(default_factory=tuple)
+
+
+# ---------------------------------------------------------------- validation
+
+class _V:
+    """Validation helpers that raise ScenarioError naming source and key."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, problem: str) -> ScenarioError:
+        return ScenarioError(self.source, key, problem)
+
+    def number(self, value: Any, key: str, lo: float | None = None, hi: float | None = None,
+               *, lo_open: bool = False, unit: str = "") -> float:
+        rng = _range_text(lo, hi, lo_open, unit)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(key, f"{value!r} is not a number, expected a number {rng}".rstrip())
+        v = float(value)
+        if not math.isfinite(v):
+            raise self.fail(key, f"{value!r} is not finite, expected a number {rng}".rstrip())
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            raise self.fail(key, f"{value!r} is out of range, expected a number {rng}")
+        if hi is not None and v > hi:
+            raise self.fail(key, f"{value!r} is out of range, expected a number {rng}")
+        return v
+
+    def integer(self, value: Any, key: str, lo: int, hi: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(key, f"{value!r} is not an integer, expected an integer {lo}..{hi}")
+        if not lo <= value <= hi:
+            raise self.fail(key, f"{value!r} is out of range, expected an integer {lo}..{hi}")
+        return value
+
+    def boolean(self, value: Any, key: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.fail(key, f"{value!r} is not a boolean, expected true or false")
+        return value
+
+    def string(self, value: Any, key: str, expected: str) -> str:
+        if not isinstance(value, str):
+            raise self.fail(key, f"{value!r} is not a string, expected {expected}")
+        return value
+
+    def choice(self, value: Any, key: str, choices: Iterable[str]) -> str:
+        names = " or ".join(f'"{c}"' for c in choices)
+        s = self.string(value, key, names)
+        if s not in choices:
+            raise self.fail(key, f"{value!r} is not known, expected {names}")
+        return s
+
+    def table(self, value: Any, key: str, allowed: Iterable[str], required: Iterable[str] = ()) -> dict[str, Any]:
+        allowed = list(allowed)
+        if not isinstance(value, dict):
+            raise self.fail(key, f"{value!r} is not a table, expected a table with keys {', '.join(allowed)}")
+        for k in value:
+            if k not in allowed:
+                hint = ""
+                if k in _TOP_KEYS:
+                    hint = (" (in TOML a key written after a [table] or [[table]] header belongs to "
+                            f"that table: move {k} above the first table header)")
+                raise self.fail(f"{key}.{k}", f"unknown key, expected one of {', '.join(allowed)}{hint}")
+        for k in required:
+            if k not in value:
+                raise self.fail(f"{key}.{k}", "missing, it is required")
+        return value
+
+
+def _range_text(lo: float | None, hi: float | None, lo_open: bool, unit: str) -> str:
+    u = f" {unit}" if unit else ""
+    if lo is not None and hi is not None:
+        return f"in ({_g(lo)}, {_g(hi)}]{u}" if lo_open else f"{_g(lo)}..{_g(hi)}{u}"
+    if lo is not None:
+        return f"{'>' if lo_open else '>='} {_g(lo)}{u}"
+    if hi is not None:
+        return f"<= {_g(hi)}{u}"
+    return ""
+
+
+def _g(x: float) -> str:
+    return f"{x:g}"
+
+
+def _dbc_limits(msg_name: str, signal: str) -> tuple[float, float]:
+    """[min|max] of a DBC signal: the scenario checks the DBC's own limits."""
+    sig = protocol.message(msg_name).get_signal_by_name(signal)
+    assert sig.minimum is not None and sig.maximum is not None
+    return float(sig.minimum), float(sig.maximum)
+
+
+def _obstacle(v: _V, raw: Any, key: str, *, with_index: bool) -> tuple[int | None, Obstacle]:
+    base = ["shape", "x", "y", "radius", "half_x", "half_y"] + (["index"] if with_index else [])
+    t = v.table(raw, key, base, ["shape", "x", "y"] + (["index"] if with_index else []))
+    shape = v.choice(t["shape"], f"{key}.shape", SHAPES)
+    xlo, xhi = _dbc_limits("ObstacleSet", "x")
+    x = v.number(t["x"], f"{key}.x", xlo, xhi, unit="m")
+    y = v.number(t["y"], f"{key}.y", xlo, xhi, unit="m")
+    hlo, hhi = _dbc_limits("ObstacleSet", "half_x")
+    if shape == "circle":
+        if "half_x" in t or "half_y" in t:
+            bad = "half_x" if "half_x" in t else "half_y"
+            raise v.fail(f"{key}.{bad}", 'not allowed for shape = "circle", expected radius = R')
+        if "radius" not in t:
+            raise v.fail(f"{key}.radius", 'missing, shape = "circle" needs radius = R [m]')
+        r = v.number(t["radius"], f"{key}.radius", hlo, hhi, unit="m")
+        obst = Obstacle("circle", x, y, r, 0.0)
+    else:
+        if "radius" in t:
+            raise v.fail(f"{key}.radius", 'not allowed for shape = "box", expected half_x and half_y')
+        for k in ("half_x", "half_y"):
+            if k not in t:
+                raise v.fail(f"{key}.{k}", f'missing, shape = "box" needs half_x and half_y [m]')
+        hx = v.number(t["half_x"], f"{key}.half_x", hlo, hhi, unit="m")
+        hy = v.number(t["half_y"], f"{key}.half_y", hlo, hhi, unit="m")
+        obst = Obstacle("box", x, y, hx, hy)
+    index = v.integer(t["index"], f"{key}.index", 0, MAX_OBSTACLES - 1) if with_index else None
+    return index, obst
+
+
+def _weights(v: _V, t: Mapping[str, Any], key: str) -> tuple[float | None, float | None]:
+    w_o = w_g = None
+    if "w_o" in t:
+        lo, hi = _dbc_limits("SetWeights", "w_o")
+        w_o = v.number(t["w_o"], f"{key}w_o", lo, hi)
+    if "w_g" in t:
+        lo, hi = _dbc_limits("SetWeights", "w_g")
+        w_g = v.number(t["w_g"], f"{key}w_g", lo, hi)
+    return w_o, w_g
+
+
+def _point(v: _V, raw: Any, key: str) -> tuple[float, float]:
+    lo, hi = _dbc_limits("SetGoal", "goal_x")
+    if isinstance(raw, list):
+        if len(raw) != 2:
+            raise v.fail(key, f"{raw!r} has {len(raw)} items, expected {{x = X, y = Y}} or [X, Y] in metres")
+        return (v.number(raw[0], f"{key}[0]", lo, hi, unit="m"), v.number(raw[1], f"{key}[1]", lo, hi, unit="m"))
+    t = v.table(raw, key, ["x", "y"], ["x", "y"])
+    return v.number(t["x"], f"{key}.x", lo, hi, unit="m"), v.number(t["y"], f"{key}.y", lo, hi, unit="m")
+
+
+_EVENT_KINDS = {
+    "w_o": "weights", "w_g": "weights", "goal": "goal", "command": "command",
+    "obstacle": "obstacle", "remove_obstacle": "remove_obstacle", "heartbeat": "heartbeat", "frame": "frame",
+}
+
+
+def _event(v: _V, raw: Any, key: str, duration_s: float) -> Event:
+    allowed = ["t", *(_EVENT_KINDS), "follow_mode"]
+    t = v.table(raw, key, allowed, ["t"])
+    time = v.number(t["t"], f"{key}.t", 0.0, duration_s, unit="s")
+    kinds = {_EVENT_KINDS[k] for k in t if k in _EVENT_KINDS}
+    if len(kinds) != 1:
+        what = "no action" if not kinds else "more than one action (" + ", ".join(sorted(kinds)) + ")"
+        raise v.fail(key, f"{what}, expected t plus exactly one of: w_o and/or w_g, goal, command, "
+                          "obstacle, remove_obstacle, heartbeat, frame")
+    kind = kinds.pop()
+    if "follow_mode" in t and kind != "command":
+        raise v.fail(f"{key}.follow_mode", 'only allowed with command = "start"')
+    if kind == "weights":
+        w_o, w_g = _weights(v, t, f"{key}.")
+        return Event(time, kind, {"w_o": w_o, "w_g": w_g})
+    if kind == "goal":
+        return Event(time, kind, {"x_y": _point(v, t["goal"], f"{key}.goal")})
+    if kind == "command":
+        cmd = v.choice(t["command"], f"{key}.command", COMMANDS)
+        mode = 0
+        if "follow_mode" in t:
+            if cmd != "start":
+                raise v.fail(f"{key}.follow_mode", 'only allowed with command = "start"')
+            mode = FOLLOW_MODES[v.choice(t["follow_mode"], f"{key}.follow_mode", FOLLOW_MODES)]
+        return Event(time, kind, {"command": COMMANDS[cmd], "follow_mode": mode})
+    if kind == "obstacle":
+        index, obst = _obstacle(v, t["obstacle"], f"{key}.obstacle", with_index=True)
+        return Event(time, kind, {"index": index, "obstacle": obst})
+    if kind == "remove_obstacle":
+        r = t["remove_obstacle"]
+        if r == "all":
+            return Event(time, kind, {"index": 0, "all": 1})
+        if isinstance(r, bool) or not isinstance(r, int):
+            raise v.fail(f"{key}.remove_obstacle", f'{r!r} is not valid, expected an index 0..{MAX_OBSTACLES - 1} or "all"')
+        idx = v.integer(r, f"{key}.remove_obstacle", 0, MAX_OBSTACLES - 1)
+        return Event(time, kind, {"index": idx, "all": 0})
+    if kind == "heartbeat":
+        return Event(time, kind, {"counter": v.integer(t["heartbeat"], f"{key}.heartbeat", 0, 255)})
+    # raw frame
+    s = v.string(t["frame"], f"{key}.frame", 'a candump frame "ID#HEXDATA", e.g. "021#0102"')
+    m = _RAW_FRAME_RE.match(s)
+    if not m or int(m.group(1), 16) > 0x7FF:
+        raise v.fail(f"{key}.frame", f'{s!r} is not a frame, expected "ID#HEXDATA": 11-bit hex id, '
+                                     "0..8 data bytes as hex pairs, e.g. \"021#0102\"")
+    return Event(time, "frame", {"id": int(m.group(1), 16), "data": bytes.fromhex(m.group(2))})
+
+
+def parse_scenario(doc: Mapping[str, Any], source: str,
+                   plant_keys: Mapping[str, float | int] | Iterable[str] | None = None) -> Scenario:
+    """Validate a parsed TOML document. plant_keys: the plant parameter file
+    (key -> value, or just its keys); [plant] overrides must be among them
+    and integer where the file's value is (None: not checked)."""
+    v = _V(source)
+    for k in doc:
+        if k not in _TOP_KEYS:
+            raise v.fail(k, f"unknown key, expected one of {', '.join(sorted(_TOP_KEYS))}")
+    for k in ("name", "duration_s", "goal"):
+        if k not in doc:
+            raise v.fail(k, "missing, it is required")
+    name = v.string(doc["name"], "name", "a name of letters, digits, _ . - (1..64 characters)")
+    if not _NAME_RE.match(name):
+        raise v.fail("name", f"{name!r} is not valid, expected letters, digits, _ . - (1..64 characters)")
+    description = v.string(doc.get("description", ""), "description", "a string")
+    duration = v.number(doc["duration_s"], "duration_s", 0.0, MAX_DURATION_S, lo_open=True, unit="s")
+    node_id = v.integer(doc.get("node_id", DEFAULT_NODE_ID), "node_id", 0, protocol.NODE_ID_MAX)
+    stop_at_goal = v.boolean(doc.get("stop_at_goal", True), "stop_at_goal")
+    settle = v.number(doc.get("settle_s", DEFAULT_SETTLE_S), "settle_s", 0.0, 60.0, unit="s")
+    follow_mode = v.choice(doc.get("follow_mode", "paper"), "follow_mode", FOLLOW_MODES)
+    autostart = v.boolean(doc.get("autostart", True), "autostart")
+
+    st = v.table(doc.get("start", {}), "start", ["x", "y", "theta"])
+    start = (
+        v.number(st.get("x", 0.0), "start.x", -30.0, 30.0, unit="m"),
+        v.number(st.get("y", 0.0), "start.y", -30.0, 30.0, unit="m"),
+        v.number(st.get("theta", 0.0), "start.theta", -math.pi, math.pi, unit="rad"),
+    )
+    goal = _point(v, doc["goal"], "goal")
+
+    w_o = w_g = None
+    if "weights" in doc:
+        wt = v.table(doc["weights"], "weights", ["w_g", "w_o"])
+        if not wt:
+            raise v.fail("weights", "empty table, expected w_g and/or w_o")
+        w_o, w_g = _weights(v, wt, "weights.")
+
+    plant: dict[str, float | int] = {}
+    if "plant" in doc:
+        pt = doc["plant"]
+        if not isinstance(pt, dict):
+            raise v.fail("plant", f"{pt!r} is not a table, expected key = number overrides of the plant file")
+        known = sorted(plant_keys) if plant_keys is not None else None
+        for k, val in pt.items():
+            if known is not None and k not in known:
+                raise v.fail(f"plant.{k}", f"unknown plant parameter, expected one of {', '.join(known)}")
+            if not re.match(r"^[a-z][a-z0-9_]*$", k):
+                raise v.fail(f"plant.{k}", "not a parameter name, expected lower_case_with_underscores")
+            # every plant parameter is a positive physical quantity or count
+            num = v.number(val, f"plant.{k}", 0.0, None, lo_open=True)
+            base = plant_keys.get(k) if isinstance(plant_keys, Mapping) else None
+            if isinstance(base, int) and not isinstance(base, bool):
+                if isinstance(val, float):
+                    raise v.fail(f"plant.{k}", f"{val!r} is not an integer, expected an integer (the plant "
+                                               "file's value is one)")
+                plant[k] = int(val)
+            else:
+                plant[k] = num
+
+    obstacles: list[Obstacle] = []
+    raw_obst = doc.get("obstacles", [])
+    if not isinstance(raw_obst, list):
+        raise v.fail("obstacles", "not a list, expected [[obstacles]] tables or obstacles = [{...}, ...]")
+    if len(raw_obst) > MAX_OBSTACLES:
+        raise v.fail("obstacles", f"{len(raw_obst)} obstacles, expected at most {MAX_OBSTACLES}")
+    for i, ro in enumerate(raw_obst):
+        obstacles.append(_obstacle(v, ro, f"obstacles[{i}]", with_index=False)[1])
+
+    raw_tl = doc.get("timeline", [])
+    if not isinstance(raw_tl, list):
+        raise v.fail("timeline", "not a list, expected timeline = [{t = T, ...}, ...]")
+    events = [_event(v, re_, f"timeline[{i}]", duration) for i, re_ in enumerate(raw_tl)]
+    events.sort(key=lambda e: e.t)  # stable: equal times keep file order
+
+    return Scenario(source=source, name=name, description=description, duration_s=duration,
+                    node_id=node_id, stop_at_goal=stop_at_goal, settle_s=settle,
+                    follow_mode=follow_mode, autostart=autostart, start=start, goal=goal,
+                    w_g=w_g, w_o=w_o, plant=plant, obstacles=tuple(obstacles), timeline=tuple(events))
+
+
+def load_scenario(path: str | Path, plant_keys: Mapping[str, float | int] | Iterable[str] | None = None) -> Scenario:
+    """Read and validate a scenario file; ScenarioError on any problem."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(str(p), "file", f"cannot read it ({exc.strerror}), expected a readable TOML file") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(str(p), "file", "not UTF-8 text, expected a TOML file") from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(str(p), "toml", f"{exc}, expected valid TOML") from None
+    return parse_scenario(doc, str(p), plant_keys)
+
+
+@dataclass(frozen=True)
+class ObstacleInterval:
+    """An obstacle table entry and the time span [t_from, t_to) it is in the
+    robot's table (t_to = inf: until the end)."""
+
+    obstacle: Obstacle
+    index: int
+    t_from: float
+    t_to: float
+
+    @property
+    def always(self) -> bool:
+        return self.t_from == 0.0 and self.t_to == math.inf
+
+
+def obstacle_intervals(sc: Scenario) -> list[ObstacleInterval]:
+    """Which obstacle is where when: the setup table, then the timeline's
+    obstacle / remove_obstacle events (an ObstacleSet overwrites its index).
+    Removing an empty entry is rejected by the robot and changes nothing."""
+    open_: dict[int, tuple[Obstacle, float]] = {i: (ob, 0.0) for i, ob in enumerate(sc.obstacles)}
+    out: list[ObstacleInterval] = []
+
+    def close(index: int, t: float) -> None:
+        if index in open_:
+            ob, t0 = open_.pop(index)
+            if t > t0:
+                out.append(ObstacleInterval(ob, index, t0, t))
+
+    for ev in sc.timeline:
+        if ev.kind == "obstacle":
+            close(ev.data["index"], ev.t)
+            open_[ev.data["index"]] = (ev.data["obstacle"], ev.t)
+        elif ev.kind == "remove_obstacle":
+            for idx in (list(open_) if ev.data["all"] else [ev.data["index"]]):
+                close(idx, ev.t)
+        elif ev.kind == "command" and ev.data["command"] == COMMANDS["reset"]:
+            pass  # reset keeps the obstacle table (robot.c)
+    out += [ObstacleInterval(ob, i, t0, math.inf) for i, (ob, t0) in open_.items()]
+    return sorted(out, key=lambda o: (o.t_from, o.index))
+
+
+def final_goal(sc: Scenario) -> tuple[float, float]:
+    """The goal in force at the end of the run."""
+    goal = sc.goal
+    for ev in sc.timeline:
+        if ev.kind == "goal":
+            goal = ev.data["x_y"]
+    return goal
+
+
+# ---------------------------------------------------------------- compiler
+
+@dataclass(frozen=True)
+class TimedFrame:
+    t: float
+    frame: can.Message
+
+
+def scenario_frames(sc: Scenario) -> list[TimedFrame]:
+    """Every frame the operator sends during the run, in time order."""
+    enc = protocol.encode
+    n = sc.node_id
+    out: list[TimedFrame] = []
+
+    def add(t: float, name: str, signals: Mapping[str, Any]) -> None:
+        out.append(TimedFrame(t, enc(n, name, signals, timestamp=t)))
+
+    if sc.w_o is not None or sc.w_g is not None:
+        add(0.0, "SetWeights", _weight_signals(sc.w_o, sc.w_g))
+    for i, ob in enumerate(sc.obstacles):
+        add(0.0, "ObstacleSet", ob.signals(i))
+    add(0.0, "SetGoal", {"goal_x": sc.goal[0], "goal_y": sc.goal[1]})
+    if sc.autostart:
+        add(0.0, "Command", {"command": COMMANDS["start"], "follow_mode": FOLLOW_MODES[sc.follow_mode]})
+    for ev in sc.timeline:
+        d = ev.data
+        if ev.kind == "weights":
+            add(ev.t, "SetWeights", _weight_signals(d["w_o"], d["w_g"]))
+        elif ev.kind == "goal":
+            add(ev.t, "SetGoal", {"goal_x": d["x_y"][0], "goal_y": d["x_y"][1]})
+        elif ev.kind == "command":
+            add(ev.t, "Command", {"command": d["command"], "follow_mode": d["follow_mode"]})
+        elif ev.kind == "obstacle":
+            add(ev.t, "ObstacleSet", d["obstacle"].signals(d["index"]))
+        elif ev.kind == "remove_obstacle":
+            add(ev.t, "ObstacleRemove", {"index": d["index"], "all": d["all"]})
+        elif ev.kind == "heartbeat":
+            add(ev.t, "Heartbeat", {"counter": d["counter"]})
+        elif ev.kind == "frame":
+            out.append(TimedFrame(ev.t, can.Message(arbitration_id=d["id"], data=d["data"],
+                                                    is_extended_id=False, timestamp=ev.t)))
+        else:  # pragma: no cover - parse_scenario only makes the kinds above
+            raise AssertionError(ev.kind)
+    return out
+
+
+def _weight_signals(w_o: float | None, w_g: float | None) -> dict[str, float | int]:
+    # An unselected weight still needs an in-range placeholder value; the
+    # robot ignores it because its set_ bit is 0. w_g's DBC minimum is 0.01.
+    return {"w_o": 0.0 if w_o is None else w_o, "w_g": 0.01 if w_g is None else w_g,
+            "set_w_o": int(w_o is not None), "set_w_g": int(w_g is not None)}
+
+
+def format_candump_line(t: float, frame: can.Message, channel: str = CAN_CHANNEL) -> str:
+    """One candump -l line: '(T) can0 ID#DATA' (3 hex digits for 11-bit ids)."""
+    return f"({t:.6f}) {channel} {frame.arbitration_id:03X}#{bytes(frame.data).hex().upper()}"
+
+
+def conf_lines(sc: Scenario) -> list[str]:
+    lines = [
+        f"# generated by swipenav-scenario from {sc.source} (scenario {sc.name})",
+        f"duration_s = {sc.duration_s!r}",
+        f"start_x_m = {sc.start[0]!r}",
+        f"start_y_m = {sc.start[1]!r}",
+        f"start_theta_rad = {sc.start[2]!r}",
+        f"node_id = {sc.node_id}",
+        f"stop_at_goal = {int(sc.stop_at_goal)}",
+        f"settle_s = {sc.settle_s!r}",
+    ]
+    lines += [f"plant.{k} = {val if isinstance(val, int) else float(val)!r}" for k, val in sorted(sc.plant.items())]
+    return lines
+
+
+@dataclass(frozen=True)
+class Compiled:
+    conf_path: Path
+    frames_path: Path
+
+
+def compile_scenario(sc: Scenario, out_dir: str | Path) -> Compiled:
+    """Write OUT/scenario.conf and OUT/frames.log."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    conf = out / "scenario.conf"
+    frames = out / "frames.log"
+    conf.write_text("\n".join(conf_lines(sc)) + "\n", encoding="ascii")
+    frames.write_text("".join(format_candump_line(tf.t, tf.frame) + "\n" for tf in scenario_frames(sc)),
+                      encoding="ascii")
+    return Compiled(conf, frames)
+
+
+# ---------------------------------------------------------------- reading back
+
+def read_conf(path: str | Path) -> dict[str, float]:
+    """Parse a scenario.conf (flat key = number lines, # comments)."""
+    p = Path(path)
+    out: dict[str, float] = {}
+    for n, line in enumerate(p.read_text(encoding="ascii").splitlines(), 1):
+        s = line.split("#", 1)[0].strip()
+        if not s:
+            continue
+        if "=" not in s:
+            raise ScenarioError(str(p), f"line {n}", f"{line!r} is not 'key = number'")
+        k, _, val = s.partition("=")
+        try:
+            out[k.strip()] = float(val)
+        except ValueError:
+            raise ScenarioError(str(p), k.strip(), f"{val.strip()!r} is not a number") from None
+    return out
+
+
+def read_frames(path: str | Path) -> list[TimedFrame]:
+    """Read a candump -l log (python-can's reader) as (t, frame) in file order."""
+    out = []
+    for msg in can.io.CanutilsLogReader(str(path)):
+        out.append(TimedFrame(float(msg.timestamp), msg))
+    return out
