@@ -1,6 +1,10 @@
 /*
  * wheel_pi.h - per-wheel PI velocity loop at 1 kHz with voltage saturation and
- * anti-windup (conditional integration / back-calculation, see wheel_pi.c).
+ * anti-windup by conditional integration (the integrator holds while the
+ * output is clipped and the error pushes further into the limit; it is also
+ * clamped to +-u_max). Integrator: Q32.32 volts in int64; no overflow for any
+ * int32 inputs, gains and u_max (proof in wheel_pi.c, extremes tested in
+ * tests/c/test_wheel_pi.c). Gains: robot_config.h.
  */
 #ifndef SWIPENAV_WHEEL_PI_H
 #define SWIPENAV_WHEEL_PI_H
@@ -16,8 +20,8 @@ typedef struct {
 } wheel_pi_params_t;
 
 typedef struct {
-    int64_t integral;        /* integrator state, format documented in wheel_pi.c */
-    bool saturated;          /* last output was clipped */
+    int64_t integral;        /* integrator output u_I, Q32.32 volts, |.| <= u_max */
+    bool saturated;          /* last step asked for more than +-u_max */
 } wheel_pi_t;
 
 void wheel_pi_reset(wheel_pi_t *pi);

@@ -1,0 +1,420 @@
+/*
+ * robot.c - the firmware core's control loop and state machine.
+ *
+ * robot_tick(), once per millisecond (time_ms counts the ticks):
+ *   1. encoders -> odometry (eqs. 1-2, odometry.c)
+ *   2. every cfg.planner_divider ticks (default 10 -> 100 Hz), a planner step:
+ *      staged SetWeights applied (then a Status frame at once); in RUNNING,
+ *      planner_direction() (+grad P of eqs. 8-11, sign corrected per NOTES 2)
+ *      and follower_step() (eqs. 12-18) give v_R, v_L; wheel set points
+ *      theta_dot = v / r [rad/s]. At the goal (follower at_goal) -> GOAL_REACHED.
+ *   3. the wheel PI loops (wheel_pi.c) -> motor_set_voltage()
+ *   4. operator heartbeat watchdog, drive faults
+ *   5. telemetry frames that are due
+ *
+ * States (Status.state): IDLE (after init / Reset; motors 0 V) --start-->
+ * RUNNING --at goal--> GOAL_REACHED (wheels held at 0 rad/s); Stop -> STOPPED
+ * (wheels braked to 0 rad/s); a stalled wheel -> FAULT (motors 0 V, start
+ * refused until Reset). Start needs a goal (else not_allowed_in_state).
+ *
+ * Heartbeat: the first Heartbeat arms the watchdog. When none arrives for
+ * cfg.heartbeat_timeout_ms, at the first tick with time_ms - last >= timeout:
+ * w_o reverts to cfg.default_w_o (a staged w_o is dropped), fault bit
+ * heartbeat_lost is set (latched until Reset), heartbeat_ok = 0, and a Status
+ * goes out at once. Driving continues (with the default, conventional w_o).
+ * A later Heartbeat sets heartbeat_ok again; w_o stays at the default until a
+ * new SetWeights.
+ *
+ * Reset (Command 3): stop, pose to 0, weights to defaults, faults cleared,
+ * state IDLE; goal, obstacles and the watchdog arming are kept.
+ *
+ * SetGoal and the obstacle commands are accepted in every state and used at
+ * the next planner step; a new goal does not restart a robot that is not
+ * RUNNING (Start does).
+ */
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "fxmath.h"
+#include "robot.h"
+#include "robot_config.h"
+#include "robot_internal.h"
+
+void robot_config_default(robot_config_t *cfg)
+{
+    memset(cfg, 0, sizeof(*cfg));
+    cfg->node_id = (uint8_t)ROBOT_CFG_NODE_ID;
+    cfg->wheel_radius_m = ROBOT_CFG_WHEEL_RADIUS_M;
+    cfg->wheel_base_m = ROBOT_CFG_WHEEL_BASE_M;
+    cfg->encoder_counts_per_wheel_rev = ROBOT_CFG_ENCODER_COUNTS_PER_WHEEL_REV;
+    cfg->supply_voltage_v = ROBOT_CFG_SUPPLY_VOLTAGE_V;
+    cfg->wheel_pi.kp_v_per_radps = ROBOT_CFG_WHEEL_KP;
+    cfg->wheel_pi.ki_v_per_rad = ROBOT_CFG_WHEEL_KI;
+    cfg->wheel_pi.u_max_v = ROBOT_CFG_WHEEL_U_MAX_V;
+    cfg->planner_divider = (uint16_t)ROBOT_CFG_PLANNER_DIVIDER;
+    cfg->default_w_g = ROBOT_CFG_W_G;
+    cfg->default_w_o = ROBOT_CFG_W_O;
+    cfg->follower.k_q_mps = ROBOT_CFG_K_Q;
+    cfg->follower.k_phi_mps_per_rad = ROBOT_CFG_K_PHI;
+    cfg->follower.goal_tolerance_m = ROBOT_CFG_GOAL_TOLERANCE_M;
+    cfg->follower.slow_radius_m = ROBOT_CFG_SLOW_RADIUS_M;
+    cfg->follower.min_speed_mps = ROBOT_CFG_MIN_SPEED_MPS;
+    cfg->default_follow_mode = ROBOT_CFG_FOLLOW_MODE;
+    cfg->heartbeat_timeout_ms = (uint16_t)ROBOT_CFG_HEARTBEAT_TIMEOUT_MS;
+    cfg->status_period_ms = (uint16_t)ROBOT_CFG_STATUS_PERIOD_MS;
+    cfg->pose_period_ms = (uint16_t)ROBOT_CFG_POSE_PERIOD_MS;
+    cfg->velocity_period_ms = (uint16_t)ROBOT_CFG_VELOCITY_PERIOD_MS;
+    cfg->bus_health_period_ms = (uint16_t)ROBOT_CFG_BUS_HEALTH_PERIOD_MS;
+}
+
+/* The ranges below are what the fixed-point code is proven for (see
+ * odometry.c, wheel_pi.c) and what the DBC can express (weights). */
+static bool config_valid(const robot_config_t *c)
+{
+    const odometry_params_t op = { c->wheel_radius_m, c->wheel_base_m, c->encoder_counts_per_wheel_rev };
+    if (c->node_id > ROBOT_NODE_ID_MAX) {
+        return false;
+    }
+    if (!odometry_params_valid(&op)) {
+        return false;
+    }
+    if (c->supply_voltage_v <= 0 || c->supply_voltage_v > ROBOT_FX_RATIO(1000, 1)) {
+        return false;
+    }
+    if (c->wheel_pi.kp_v_per_radps < 0 || c->wheel_pi.ki_v_per_rad < 0 ||
+        c->wheel_pi.u_max_v <= 0 || c->wheel_pi.u_max_v > c->supply_voltage_v) {
+        return false;
+    }
+    if (c->planner_divider == 0u) {
+        return false;
+    }
+    /* weights: the DBC ranges of SetWeights (w_g 0.01..500, w_o 0..50) */
+    if (c->default_w_g < ROBOT_FX_RATIO(1, 100) || c->default_w_g > ROBOT_FX_RATIO(500, 1) ||
+        c->default_w_o < 0 || c->default_w_o > ROBOT_FX_RATIO(50, 1)) {
+        return false;
+    }
+    if (c->follower.k_q_mps <= 0 || c->follower.k_q_mps > ROBOT_FX_RATIO(10, 1) ||
+        c->follower.k_phi_mps_per_rad < 0 || c->follower.k_phi_mps_per_rad > ROBOT_FX_RATIO(10, 1) ||
+        c->follower.goal_tolerance_m <= 0 || c->follower.slow_radius_m < 0 ||
+        c->follower.min_speed_mps < 0 || c->follower.min_speed_mps > c->follower.k_q_mps) {
+        return false;
+    }
+    if (c->default_follow_mode != FOLLOW_PAPER && c->default_follow_mode != FOLLOW_PRACTICAL) {
+        return false;
+    }
+    if (c->heartbeat_timeout_ms == 0u) {
+        return false;
+    }
+    return true;
+}
+
+int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal)
+{
+    uint32_t cr = 0, cl = 0;
+    if (robot == NULL || cfg == NULL || hal == NULL || hal->can_send == NULL ||
+        hal->motor_set_voltage == NULL || hal->encoder_read == NULL || !config_valid(cfg)) {
+        return -1;
+    }
+    memset(robot, 0, sizeof(*robot));
+    robot->cfg = *cfg;
+    robot->hal = *hal;
+    robot->odo_params.wheel_radius_m = cfg->wheel_radius_m;
+    robot->odo_params.wheel_base_m = cfg->wheel_base_m;
+    robot->odo_params.counts_per_rev = cfg->encoder_counts_per_wheel_rev;
+    robot->state = ROBOT_STATE_IDLE;
+    robot->follow_mode = cfg->default_follow_mode;
+    robot->w_o = cfg->default_w_o;
+    robot->w_g = cfg->default_w_g;
+    obstacle_table_clear(&robot->obstacles);
+    wheel_pi_reset(&robot->pi_r);
+    wheel_pi_reset(&robot->pi_l);
+    robot->hal.encoder_read(robot->hal.ctx, &cr, &cl);
+    odometry_init(&robot->odo, cr, cl);
+    /* Telemetry phases: with the default periods Pose goes out at 20, 40, ..
+     * ms, Velocity at 10, 30, .., Status at 5, 105, .., BusHealth at 15,
+     * 1015, ..: never more than two periodic frames in one tick (the bxCAN
+     * of the STM32 port has three TX mailboxes). */
+    robot->since_velocity = (uint16_t)(cfg->velocity_period_ms / 2u);
+    robot->since_status = cfg->status_period_ms > 5u ? (uint16_t)(cfg->status_period_ms - 5u) : 0u;
+    robot->since_bus_health = cfg->bus_health_period_ms > 15u ? (uint16_t)(cfg->bus_health_period_ms - 15u) : 0u;
+    robot->hal.motor_set_voltage(robot->hal.ctx, 0, 0);
+    return 0;
+}
+
+/* ------------------------------------------------------------- commands */
+
+static void zero_drive(robot_t *robot)
+{
+    robot->wheel_ref_r_radps = 0;
+    robot->wheel_ref_l_radps = 0;
+    memset(&robot->follow, 0, sizeof(robot->follow));
+}
+
+void robot_do_start(robot_t *robot, follow_mode_t mode_or_0)
+{
+    if (mode_or_0 == FOLLOW_PAPER || mode_or_0 == FOLLOW_PRACTICAL) {
+        robot->follow_mode = mode_or_0;
+    }
+    if (robot->state != ROBOT_STATE_RUNNING) {
+        wheel_pi_reset(&robot->pi_r);
+        wheel_pi_reset(&robot->pi_l);
+        robot->state = ROBOT_STATE_RUNNING;
+    }
+}
+
+void robot_do_stop(robot_t *robot)
+{
+    zero_drive(robot);
+    if (robot->state != ROBOT_STATE_FAULT) {
+        robot->state = ROBOT_STATE_STOPPED;
+    }
+}
+
+void robot_do_reset(robot_t *robot)
+{
+    zero_drive(robot);
+    wheel_pi_reset(&robot->pi_r);
+    wheel_pi_reset(&robot->pi_l);
+    robot->state = ROBOT_STATE_IDLE;
+    robot->follow_mode = robot->cfg.default_follow_mode;
+    odometry_set_pose(&robot->odo, 0, 0, 0);
+    robot->w_o = robot->cfg.default_w_o;
+    robot->w_g = robot->cfg.default_w_g;
+    robot->staged = 0;
+    robot->staged_w_o = 0;
+    robot->staged_w_g = 0;
+    robot->faults = 0;
+    robot->saturated_ms = 0;
+    robot->stalled_ms = 0;
+}
+
+void robot_heartbeat_received(robot_t *robot)
+{
+    robot->watchdog_armed = true;
+    robot->heartbeat_ok = true;
+    robot->last_heartbeat_ms = robot->time_ms;
+}
+
+/* ------------------------------------------------------------- tick */
+
+static fx_t abs_fx(fx_t v)
+{
+    return v < 0 ? (v == INT32_MIN ? INT32_MAX : -v) : v;
+}
+
+/* Distance [m, Q16.16] from the pose to the goal; the differences are
+ * clamped to +-2^31 LSB so the squares sum below 2^63 (uint64). */
+static fx_t goal_distance(const robot_t *robot)
+{
+    int64_t dx = (int64_t)robot->goal_x_m - robot->odo.x_m;
+    int64_t dy = (int64_t)robot->goal_y_m - robot->odo.y_m;
+    if (dx > INT32_MAX) dx = INT32_MAX;
+    if (dx < -(int64_t)INT32_MAX) dx = -(int64_t)INT32_MAX;
+    if (dy > INT32_MAX) dy = INT32_MAX;
+    if (dy < -(int64_t)INT32_MAX) dy = -(int64_t)INT32_MAX;
+    const uint64_t d2 = (uint64_t)(dx * dx) + (uint64_t)(dy * dy); /* Q32.32 m^2 */
+    const uint32_t d = fx_isqrt64(d2);                                /* Q16.16 m */
+    return d > (uint32_t)INT32_MAX ? INT32_MAX : (fx_t)d;
+}
+
+/* wheel set point theta_dot = v / r [rad/s, Q16.16], saturated. */
+static fx_t wheel_rate(fx_t v_mps, fx_t r_m)
+{
+    const int64_t q = ((int64_t)v_mps * 65536) / r_m;
+    if (q > INT32_MAX) return INT32_MAX;
+    if (q < INT32_MIN) return INT32_MIN;
+    return (fx_t)q;
+}
+
+static void planner_step(robot_t *robot)
+{
+    if (robot->staged != 0u) {
+        if (robot->staged & ROBOT_STAGED_W_O) {
+            robot->w_o = robot->staged_w_o;
+        }
+        if (robot->staged & ROBOT_STAGED_W_G) {
+            robot->w_g = robot->staged_w_g;
+        }
+        robot->staged = 0;
+        robot->status_now = true; /* the host times the round trip on it */
+    }
+    if (robot->state != ROBOT_STATE_RUNNING) {
+        return;
+    }
+    const fx_vec2_t goal = { robot->goal_x_m, robot->goal_y_m };
+    const fx_vec2_t pos = { robot->odo.x_m, robot->odo.y_m };
+    fx_unit_vec2_t dir = { 0, 0 };
+    const bool have_dir = planner_direction(&robot->obstacles, goal, robot->w_g, robot->w_o, pos, &dir);
+    follower_step(&robot->cfg.follower, robot->follow_mode, have_dir, dir, robot->odo.theta_rad,
+                  goal_distance(robot), &robot->follow);
+    if (robot->follow.at_goal) {
+        zero_drive(robot);
+        robot->follow.at_goal = true;
+        robot->state = ROBOT_STATE_GOAL_REACHED;
+        robot->status_now = true;
+        return;
+    }
+    /* eq. (18) wheel speeds -> wheel angular rates */
+    robot->wheel_ref_r_radps = wheel_rate(robot->follow.v_right_mps, robot->cfg.wheel_radius_m);
+    robot->wheel_ref_l_radps = wheel_rate(robot->follow.v_left_mps, robot->cfg.wheel_radius_m);
+}
+
+static void drive(robot_t *robot)
+{
+    const bool active = robot->state == ROBOT_STATE_RUNNING || robot->state == ROBOT_STATE_GOAL_REACHED ||
+                        robot->state == ROBOT_STATE_STOPPED;
+    if (!active) {
+        wheel_pi_reset(&robot->pi_r);
+        wheel_pi_reset(&robot->pi_l);
+        robot->volts_r = 0;
+        robot->volts_l = 0;
+        robot->saturated_ms = 0;
+        robot->stalled_ms = 0;
+    } else {
+        robot->volts_r = wheel_pi_step(&robot->pi_r, &robot->cfg.wheel_pi, robot->wheel_ref_r_radps,
+                                       robot->odo.wheel_speed_r_radps);
+        robot->volts_l = wheel_pi_step(&robot->pi_l, &robot->cfg.wheel_pi, robot->wheel_ref_l_radps,
+                                       robot->odo.wheel_speed_l_radps);
+        /* drive faults: a clipped loop for ROBOT_DRIVE_SATURATED_MS; clipped
+         * while (nearly) not turning for ROBOT_STALL_MS -> FAULT, motors off */
+        const bool sat = robot->pi_r.saturated || robot->pi_l.saturated;
+        const bool slow = (robot->pi_r.saturated && abs_fx(robot->odo.wheel_speed_r_radps) < ROBOT_STALL_SPEED_RADPS) ||
+                          (robot->pi_l.saturated && abs_fx(robot->odo.wheel_speed_l_radps) < ROBOT_STALL_SPEED_RADPS);
+        robot->saturated_ms = sat ? (uint16_t)(robot->saturated_ms < UINT16_MAX ? robot->saturated_ms + 1u : UINT16_MAX) : 0u;
+        robot->stalled_ms = slow ? (uint16_t)(robot->stalled_ms < UINT16_MAX ? robot->stalled_ms + 1u : UINT16_MAX) : 0u;
+        if (robot->saturated_ms >= ROBOT_DRIVE_SATURATED_MS) {
+            robot->faults |= ROBOT_FAULT_DRIVE_SATURATED;
+        }
+        if (robot->stalled_ms >= ROBOT_STALL_MS) {
+            robot->faults |= ROBOT_FAULT_STALLED;
+            robot->state = ROBOT_STATE_FAULT;
+            zero_drive(robot);
+            wheel_pi_reset(&robot->pi_r);
+            wheel_pi_reset(&robot->pi_l);
+            robot->volts_r = 0;
+            robot->volts_l = 0;
+            robot->status_now = true;
+        }
+    }
+    robot->hal.motor_set_voltage(robot->hal.ctx, robot->volts_r, robot->volts_l);
+}
+
+static void heartbeat_watchdog(robot_t *robot)
+{
+    if (robot->watchdog_armed && robot->heartbeat_ok &&
+        robot->time_ms - robot->last_heartbeat_ms >= robot->cfg.heartbeat_timeout_ms) {
+        robot->heartbeat_ok = false;
+        robot->faults |= ROBOT_FAULT_HEARTBEAT_LOST;
+        robot->w_o = robot->cfg.default_w_o;
+        robot->staged &= (uint8_t)~ROBOT_STAGED_W_O;
+        robot->status_now = true;
+    }
+}
+
+/* true when a frame with this period is due; period 0 = never. */
+static bool due(uint16_t *since, uint16_t period)
+{
+    if (period == 0u) {
+        return false;
+    }
+    if (*since < UINT16_MAX) {
+        (*since)++;
+    }
+    if (*since >= period) {
+        *since = 0;
+        return true;
+    }
+    return false;
+}
+
+static void telemetry(robot_t *robot)
+{
+    if (due(&robot->since_status, robot->cfg.status_period_ms) || robot->status_now) {
+        robot->since_status = 0;
+        robot->status_now = false;
+        robot_send_status(robot);
+    }
+    if (due(&robot->since_pose, robot->cfg.pose_period_ms)) {
+        robot_send_pose(robot);
+    }
+    if (due(&robot->since_velocity, robot->cfg.velocity_period_ms)) {
+        robot_send_velocity(robot);
+    }
+    if (due(&robot->since_bus_health, robot->cfg.bus_health_period_ms)) {
+        robot_send_bus_health(robot);
+    }
+}
+
+void robot_tick(robot_t *robot)
+{
+    uint32_t cr = 0, cl = 0;
+    robot->time_ms++;
+    robot->hal.encoder_read(robot->hal.ctx, &cr, &cl);
+    odometry_update(&robot->odo, &robot->odo_params, cr, cl);
+
+    robot->planner_phase++;
+    if (robot->planner_phase >= robot->cfg.planner_divider) {
+        robot->planner_phase = 0;
+        planner_step(robot);
+    }
+    drive(robot);
+    heartbeat_watchdog(robot);
+    telemetry(robot);
+}
+
+/* ------------------------------------------------------------- port API */
+
+void robot_set_can_health(robot_t *robot, const can_health_t *health)
+{
+    if (health->error_passive_or_warning) {
+        robot->faults |= ROBOT_FAULT_CAN_ERROR;
+    }
+    if (health->bus_off) {
+        robot->faults |= ROBOT_FAULT_CAN_BUS_OFF;
+    }
+    if (health->rx_dropped != robot->can_health.rx_dropped) {
+        robot->faults |= ROBOT_FAULT_RX_OVERFLOW; /* the port lost received frames */
+    }
+    robot->can_health = *health;
+}
+
+void robot_note_watchdog_reset(robot_t *robot)
+{
+    robot->faults |= ROBOT_FAULT_WATCHDOG_RESET;
+}
+
+void robot_set_pose(robot_t *robot, fx_t x_m, fx_t y_m, fx_t theta_rad)
+{
+    odometry_set_pose(&robot->odo, x_m, y_m, theta_rad);
+}
+
+void robot_get_snapshot(const robot_t *robot, robot_snapshot_t *out)
+{
+    memset(out, 0, sizeof(*out));
+    out->time_ms = robot->time_ms;
+    out->state = robot->state;
+    out->follow_mode = robot->follow_mode;
+    out->x_m = robot->odo.x_m;
+    out->y_m = robot->odo.y_m;
+    out->theta_rad = robot->odo.theta_rad;
+    out->v_mps = robot->odo.v_mps;
+    out->omega_radps = robot->odo.omega_radps;
+    out->wheel_speed_r_radps = robot->odo.wheel_speed_r_radps;
+    out->wheel_speed_l_radps = robot->odo.wheel_speed_l_radps;
+    out->wheel_ref_r_radps = robot->wheel_ref_r_radps;
+    out->wheel_ref_l_radps = robot->wheel_ref_l_radps;
+    out->volts_r = robot->volts_r;
+    out->volts_l = robot->volts_l;
+    out->w_o = robot->w_o;
+    out->w_g = robot->w_g;
+    out->goal_x_m = robot->goal_x_m;
+    out->goal_y_m = robot->goal_y_m;
+    out->goal_set = robot->goal_set;
+    out->obstacle_count = robot->obstacles.count;
+    out->heartbeat_ok = robot->heartbeat_ok;
+    out->watchdog_armed = robot->watchdog_armed;
+    out->faults = robot->faults;
+    out->reject_count = robot->reject_count;
+}
