@@ -31,6 +31,12 @@ def draw_obstacles(ax: Axes, obstacles: Iterable[Obstacle | ObstacleInterval]) -
             ax.add_patch(Circle((ob.x, ob.y), ob.half_x, **style))
         else:
             ax.plot([ob.x], [ob.y], "kx", zorder=1)
+        model = ob.model()
+        if model is not ob:  # the robot's table holds another shape: outline it
+            ax.add_patch(Circle((model.x, model.y), model.half_x, fill=False, edgecolor="0.45",
+                                lw=0.9, linestyle=":", zorder=1))
+            ax.annotate("planner model", (model.x, model.y + model.half_x), fontsize=7,
+                        ha="center", va="bottom", color="0.35")
         if timed:
             assert isinstance(item, ObstacleInterval)
             end = "end" if item.t_to == float("inf") else f"{item.t_to:g} s"

@@ -64,6 +64,9 @@ table, so the top-level keys (timeline included) come first::
     y = 0.1
     half_x = 0.25
     half_y = 0.25
+    model_as = "shape"         # or "circumscribed_circle": what the robot's
+                               # table gets (see Obstacle); the footprint is
+                               # what is drawn and what clearance is measured to
 
 Value ranges are the DBC's signal limits (positions +-30 m, half sizes
 0..4 m, w_o 0..50, w_g 0.01..500); events are sorted by t (equal times keep
@@ -94,6 +97,7 @@ CAN_CHANNEL = "can0"
 FOLLOW_MODES = {"paper": 1, "practical": 2}
 COMMANDS = {"start": 1, "stop": 2, "reset": 3}
 SHAPES = {"circle": 0, "box": 1}
+MODELS = ("shape", "circumscribed_circle")
 
 _TOP_KEYS = {
     "name", "description", "duration_s", "node_id", "stop_at_goal", "settle_s",
@@ -105,17 +109,38 @@ _RAW_FRAME_RE = re.compile(r"^([0-9A-Fa-f]{1,3})#((?:[0-9A-Fa-f]{2}){0,8})$")
 
 @dataclass(frozen=True)
 class Obstacle:
-    """One obstacle table entry. Circle: half_x is the radius, half_y is 0."""
+    """One obstacle: its real footprint (drawn, and used for the clearance) and
+    how the robot's obstacle table models it. Circle: half_x is the radius,
+    half_y is 0.
+
+    model_as "shape" sends the footprint itself; "circumscribed_circle" sends
+    the smallest circle that contains it. Why the latter exists: for a box the
+    nearest-point distance of eq. (9) makes a flat face push only along its
+    normal, so a robot driving straight at the face meets a local minimum of P
+    on its line (for the Figure 5 square at x = 1.73 m, where w_g/d_g^2 =
+    w_o/d_o^2) and, at the constant speed of eq. (16), loops there before it
+    escapes. The circle keeps the paper's point-obstacle behaviour of eq. (9)
+    and still keeps the robot outside the box whenever it stays outside the
+    circle.
+    """
 
     shape: str  # "circle" | "box"
     x: float
     y: float
     half_x: float
     half_y: float
+    model_as: str = "shape"  # "shape" | "circumscribed_circle"
+
+    def model(self) -> "Obstacle":
+        """The obstacle as the robot's table gets it."""
+        if self.model_as == "circumscribed_circle" and self.shape == "box":
+            return Obstacle("circle", self.x, self.y, math.hypot(self.half_x, self.half_y), 0.0)
+        return self
 
     def signals(self, index: int) -> dict[str, float | int]:
-        return {"index": index, "shape": SHAPES[self.shape], "x": self.x, "y": self.y,
-                "half_x": self.half_x, "half_y": self.half_y}
+        m = self.model()
+        return {"index": index, "shape": SHAPES[m.shape], "x": m.x, "y": m.y,
+                "half_x": m.half_x, "half_y": m.half_y}
 
 
 @dataclass(frozen=True)
@@ -237,7 +262,7 @@ def _dbc_limits(msg_name: str, signal: str) -> tuple[float, float]:
 
 
 def _obstacle(v: _V, raw: Any, key: str, *, with_index: bool) -> tuple[int | None, Obstacle]:
-    base = ["shape", "x", "y", "radius", "half_x", "half_y"] + (["index"] if with_index else [])
+    base = ["shape", "x", "y", "radius", "half_x", "half_y", "model_as"] + (["index"] if with_index else [])
     t = v.table(raw, key, base, ["shape", "x", "y"] + (["index"] if with_index else []))
     shape = v.choice(t["shape"], f"{key}.shape", SHAPES)
     xlo, xhi = _dbc_limits("ObstacleSet", "x")
@@ -261,6 +286,11 @@ def _obstacle(v: _V, raw: Any, key: str, *, with_index: bool) -> tuple[int | Non
         hx = v.number(t["half_x"], f"{key}.half_x", hlo, hhi, unit="m")
         hy = v.number(t["half_y"], f"{key}.half_y", hlo, hhi, unit="m")
         obst = Obstacle("box", x, y, hx, hy)
+    if "model_as" in t:
+        model_as = v.choice(t["model_as"], f"{key}.model_as", MODELS)
+        if model_as == "circumscribed_circle" and math.hypot(obst.half_x, obst.half_y) > hhi:
+            raise v.fail(f"{key}.model_as", f"circumscribed circle radius exceeds {_g(hhi)} m, expected a smaller box")
+        obst = Obstacle(obst.shape, obst.x, obst.y, obst.half_x, obst.half_y, model_as)
     index = v.integer(t["index"], f"{key}.index", 0, MAX_OBSTACLES - 1) if with_index else None
     return index, obst
 

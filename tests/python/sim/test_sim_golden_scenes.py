@@ -21,7 +21,8 @@ from swipenav_sim.trace import STATE_GOAL_REACHED
 
 SCENES = [
     "open_field",            # no obstacles, goal off the heading
-    "fig5_constant",         # the paper's square, w_o constant (loops at the saddle)
+    "fig5_constant",         # the paper's square (planner: circumscribed circle), w_o constant
+    "fig5_box_constant",     # the square as a box: loops at the local minimum x = 1.73 m
     "fig5_gesture",          # the paper's square, w_o 0.2 from 5 to 7 s
     "narrow_gap",            # 0.5 m gap between two boxes
     "obstacle_on_line",      # circle (almost) on the straight line

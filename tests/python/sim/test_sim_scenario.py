@@ -5,6 +5,7 @@ the documented order; the CLI exits 2 without a traceback."""
 from __future__ import annotations
 
 import copy
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -94,6 +95,8 @@ BAD_CASES = [
     ("obstacles.1.x", float("nan"), "obstacles[1].x", "not finite"),
     ("obstacles.0", "box", "obstacles[0]", "not a table"),
     ("obstacles", {"shape": "box"}, "obstacles", "not a list"),
+    ("obstacles.0.model_as", "hull", "obstacles[0].model_as", "expected \"shape\" or \"circumscribed_circle\""),
+    ("obstacles.0.model_as", 1, "obstacles[0].model_as", "expected \"shape\" or \"circumscribed_circle\""),
     ("timeline.0.t", 25.0, "timeline[0].t", "out of range, expected a number 0..20 s"),
     ("timeline.0.t", DELETE, "timeline[0].t", "missing"),
     ("timeline.0.goal", [1, 1], "timeline[0]", "more than one action"),
@@ -272,3 +275,16 @@ def test_the_documented_example_scenario_is_valid() -> None:
     example = tomllib.loads(textwrap.dedent(block))
     sc = S.parse_scenario(example, "docstring", read_plant_file())
     assert len(sc.timeline) == 9 and len(sc.obstacles) == 1 and sc.plant == {"mass_kg": 2.0}
+
+
+def test_box_modelled_as_circumscribed_circle_sends_the_enclosing_circle() -> None:
+    doc = copy.deepcopy(GOOD)
+    doc["obstacles"][0]["model_as"] = "circumscribed_circle"
+    sc = S.parse_scenario(doc, "s")
+    # the footprint stays the box (drawn, clearance measured to it) ...
+    assert sc.obstacles[0].shape == "box" and sc.obstacles[0].half_y == pytest.approx(0.25)
+    # ... the robot's table gets the circle through the four corners
+    setup = decode_all([tf for tf in S.scenario_frames(sc) if tf.t == 0.0])
+    sent = setup[1][2]
+    assert (sent["shape"], sent["x"], sent["y"], sent["half_y"]) == (0, pytest.approx(2.5), pytest.approx(0.1), 0)
+    assert sent["half_x"] == pytest.approx(math.hypot(0.25, 0.25), abs=1e-3)
