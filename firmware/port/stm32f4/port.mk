@@ -1,0 +1,172 @@
+# firmware/port/stm32f4/port.mk - the STM32F405/407 firmware image (issue 5).
+#
+#   make firmware        build/firmware/stm32f4/swipenav.{elf,bin,hex,map}
+#   make firmware-qemu   build/firmware/stm32f4-qemu/swipenav-qemu.elf (netduinoplus2)
+#   make flash           program a board over ST-LINK with OpenOCD
+#   make port-test-c     cmocka tests of the port's pure logic (native)
+#   make port-check      both images, vector table, no float, QEMU boot test
+#   make port-bench      build/bench/mcu.part.json (flash, RAM, stack, tick cost)
+#
+# Options: NODE_ID=0..63 (default 0), CAN_BITRATE=bit/s (default 500000),
+# PORT_OPT=-O2 (or -Os), OPENOCD_INTERFACE=interface/stlink.cfg.
+
+PORT_DIR := firmware/port/stm32f4
+ARM_PREFIX ?= arm-none-eabi-
+ARM_CC := $(ARM_PREFIX)gcc
+ARM_OBJCOPY := $(ARM_PREFIX)objcopy
+ARM_SIZE := $(ARM_PREFIX)size
+NODE_ID ?= 0
+CAN_BITRATE ?= 500000
+PORT_OPT ?= -O2
+OPENOCD ?= openocd
+OPENOCD_INTERFACE ?= interface/stlink.cfg
+OPENOCD_TARGET ?= target/stm32f4x.cfg
+QEMU_ARM ?= qemu-system-arm
+PORT_PY ?= python3
+
+ARM_ARCH_FLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
+PORT_INC := -I$(PORT_DIR)/include $(CORE_INC)
+PORT_DEFS := -DPORT_NODE_ID=$(NODE_ID)u -DPORT_CAN_BITRATE=$(CAN_BITRATE)u
+PORT_CFLAGS := $(CSTD) $(CWARN) $(ARM_ARCH_FLAGS) $(PORT_OPT) -g3 \
+	-ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su \
+	-ffreestanding -fno-common $(PORT_INC) $(PORT_DEFS)
+PORT_LDFLAGS := $(ARM_ARCH_FLAGS) -nostartfiles --specs=nano.specs -T$(PORT_DIR)/stm32f4.ld \
+	-Wl,--gc-sections -Wl,--no-warn-rwx-segments
+
+# Chip-independent port logic (also built natively for the cmocka tests).
+PORT_LOGIC_SRC := $(PORT_DIR)/src/can_ring.c $(PORT_DIR)/src/bxcan_calc.c \
+	$(PORT_DIR)/src/port_logic.c $(PORT_DIR)/src/fmt.c $(PORT_DIR)/src/loopback_plant.c
+PORT_HW_SRC := $(PORT_DIR)/src/startup.c $(PORT_DIR)/src/hw_clock.c $(PORT_DIR)/src/hw_io.c \
+	$(PORT_DIR)/src/hw_motor_enc.c $(PORT_DIR)/src/hw_misc.c $(PORT_DIR)/src/main.c
+PORT_REAL_SRC := $(PORT_HW_SRC) $(PORT_DIR)/src/hw_bxcan.c $(PORT_LOGIC_SRC)
+PORT_QEMU_SRC := $(PORT_HW_SRC) $(PORT_DIR)/src/scenario.c $(PORT_LOGIC_SRC)
+PORT_HDR := $(wildcard $(PORT_DIR)/include/*.h) $(CORE_HDR)
+
+FW_DIR := $(BUILD)/firmware/stm32f4
+FWQ_DIR := $(BUILD)/firmware/stm32f4-qemu
+FW_ELF := $(FW_DIR)/swipenav.elf
+FWQ_ELF := $(FWQ_DIR)/swipenav-qemu.elf
+
+# $(1) build dir, $(2) extra flags: objects of the port, the core and the codec.
+port_objs = $(patsubst $(PORT_DIR)/src/%.c,$(1)/obj/port/%.o,$(2)) \
+	$(patsubst $(CORE_DIR)/src/%.c,$(1)/obj/core/%.o,$(CORE_SRC)) $(1)/obj/protocol/swipenav_can.o
+FW_OBJ := $(call port_objs,$(FW_DIR),$(PORT_REAL_SRC))
+FWQ_OBJ := $(call port_objs,$(FWQ_DIR),$(PORT_QEMU_SRC))
+
+# Compile flags of each variant; a change of NODE_ID/CAN_BITRATE/PORT_OPT
+# rebuilds through the flags stamp.
+FW_FLAGS := $(PORT_CFLAGS)
+FWQ_FLAGS := $(PORT_CFLAGS) -DPORT_QEMU=1
+# NODE_ID and CAN_BITRATE are checked before anything is compiled.
+port_check_options = \
+	case '$(NODE_ID)' in ''|*[!0-9]*) echo "port.mk: NODE_ID='$(NODE_ID)' is not a number; expected 0..63" >&2; exit 2;; esac; \
+	if [ '$(NODE_ID)' -gt 63 ]; then echo "port.mk: NODE_ID=$(NODE_ID) is out of range; expected 0..63" >&2; exit 2; fi; \
+	case '$(CAN_BITRATE)' in ''|*[!0-9]*) echo "port.mk: CAN_BITRATE='$(CAN_BITRATE)' is not a number; expected bit/s such as 500000" >&2; exit 2;; esac; \
+	if [ '$(CAN_BITRATE)' -lt 10000 ] || [ '$(CAN_BITRATE)' -gt 1000000 ]; then \
+		echo "port.mk: CAN_BITRATE=$(CAN_BITRATE) is out of range; expected 10000..1000000 bit/s" >&2; exit 2; fi
+$(FW_DIR)/flags.stamp: FORCE
+	@$(port_check_options)
+	@mkdir -p $(dir $@)
+	@echo '$(FW_FLAGS)' | cmp -s - $@ || echo '$(FW_FLAGS)' > $@
+$(FWQ_DIR)/flags.stamp: FORCE
+	@$(port_check_options)
+	@mkdir -p $(dir $@)
+	@echo '$(FWQ_FLAGS)' | cmp -s - $@ || echo '$(FWQ_FLAGS)' > $@
+.PHONY: FORCE
+FORCE:
+
+$(FW_DIR)/obj/port/%.o: $(PORT_DIR)/src/%.c $(PORT_HDR) $(FW_DIR)/flags.stamp
+	@mkdir -p $(dir $@)
+	@echo '  ARMCC  $<'
+	@$(ARM_CC) $(FW_FLAGS) -c $< -o $@
+$(FW_DIR)/obj/core/%.o: $(CORE_DIR)/src/%.c $(CORE_HDR) $(FW_DIR)/flags.stamp
+	@mkdir -p $(dir $@)
+	@echo '  ARMCC  $<'
+	@$(ARM_CC) $(FW_FLAGS) -c $< -o $@
+$(FW_DIR)/obj/protocol/swipenav_can.o: $(PROTO_SRC) $(PROTO_DIR)/swipenav_can.h $(FW_DIR)/flags.stamp
+	@mkdir -p $(dir $@)
+	@echo '  ARMCC  $<'
+	@$(ARM_CC) $(FW_FLAGS) $(PROTO_CWARN_RELAX) -c $< -o $@
+$(FWQ_DIR)/obj/port/%.o: $(PORT_DIR)/src/%.c $(PORT_HDR) $(FWQ_DIR)/flags.stamp
+	@mkdir -p $(dir $@)
+	@echo '  ARMCC  $< (qemu)'
+	@$(ARM_CC) $(FWQ_FLAGS) -c $< -o $@
+$(FWQ_DIR)/obj/core/%.o: $(CORE_DIR)/src/%.c $(CORE_HDR) $(FWQ_DIR)/flags.stamp
+	@mkdir -p $(dir $@)
+	@echo '  ARMCC  $< (qemu)'
+	@$(ARM_CC) $(FWQ_FLAGS) -c $< -o $@
+$(FWQ_DIR)/obj/protocol/swipenav_can.o: $(PROTO_SRC) $(PROTO_DIR)/swipenav_can.h $(FWQ_DIR)/flags.stamp
+	@mkdir -p $(dir $@)
+	@echo '  ARMCC  $< (qemu)'
+	@$(ARM_CC) $(FWQ_FLAGS) $(PROTO_CWARN_RELAX) -c $< -o $@
+
+$(FW_ELF): $(FW_OBJ) $(PORT_DIR)/stm32f4.ld
+	@echo '  LD     $@'
+	@$(ARM_CC) $(PORT_LDFLAGS) -Wl,-Map=$(FW_DIR)/swipenav.map $(FW_OBJ) -Wl,--start-group -lc -lgcc -Wl,--end-group -o $@
+	@$(ARM_OBJCOPY) -O binary $@ $(FW_DIR)/swipenav.bin
+	@$(ARM_OBJCOPY) -O ihex $@ $(FW_DIR)/swipenav.hex
+	@$(ARM_SIZE) $@
+$(FWQ_ELF): $(FWQ_OBJ) $(PORT_DIR)/stm32f4.ld
+	@echo '  LD     $@'
+	@$(ARM_CC) $(PORT_LDFLAGS) -Wl,-Map=$(FWQ_DIR)/swipenav-qemu.map $(FWQ_OBJ) -Wl,--start-group -lc -lgcc -Wl,--end-group -o $@
+	@$(ARM_SIZE) $@
+
+.PHONY: firmware firmware-qemu flash port-objs port-test-c port-check port-bench port-native-scenario
+firmware: $(FW_ELF)
+firmware-qemu: $(FWQ_ELF)
+# The port's own objects alone (no core needed): a quick compile check.
+port-objs: $(patsubst $(PORT_DIR)/src/%.c,$(FW_DIR)/obj/port/%.o,$(filter-out $(PORT_DIR)/src/main.c $(PORT_DIR)/src/scenario.c,$(PORT_REAL_SRC)))
+
+# Program a board through its ST-LINK (STM32F4DISCOVERY: the on-board one).
+flash: $(FW_ELF)
+	$(OPENOCD) -f $(OPENOCD_INTERFACE) -f $(OPENOCD_TARGET) -c "program $(FW_ELF) verify reset exit"
+
+# ---- native cmocka tests of the pure logic
+PORT_TEST_DIR := tests/c/port_stm32f4
+PORT_TEST_SRC := $(sort $(wildcard $(PORT_TEST_DIR)/test_port_*.c))
+PORT_TEST_BIN := $(patsubst $(PORT_TEST_DIR)/%.c,$(BUILD)/tests/port_stm32f4/%,$(PORT_TEST_SRC))
+PORT_TEST_SAN_BIN := $(patsubst $(PORT_TEST_DIR)/%.c,$(BUILD)/tests/port_stm32f4-san/%,$(PORT_TEST_SRC))
+PORT_TEST_CFLAGS := -Wno-missing-prototypes -Wno-conversion -Wno-sign-conversion -Wno-double-promotion \
+	-I$(PORT_DIR)/include -pthread
+PORT_NATIVE_SCEN := $(BUILD)/tests/port_stm32f4/scenario_native
+
+$(BUILD)/tests/port_stm32f4/%: $(PORT_TEST_DIR)/%.c $(PORT_LOGIC_SRC) $(PORT_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) $(PORT_TEST_CFLAGS) $< $(PORT_LOGIC_SRC) -lcmocka -lm -o $@
+$(BUILD)/tests/port_stm32f4-san/%: $(PORT_TEST_DIR)/%.c $(PORT_LOGIC_SRC) $(PORT_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(SAN_CFLAGS) $(PORT_TEST_CFLAGS) $< $(PORT_LOGIC_SRC) -lcmocka -lm -o $@
+# The bxCAN driver itself, on mock registers (PORT_REG_MOCK).
+PORT_DRIVER_TEST_SRC := $(PORT_DIR)/src/hw_bxcan.c $(PORT_LOGIC_SRC)
+$(BUILD)/tests/port_stm32f4/test_port_bxcan_driver: $(PORT_TEST_DIR)/test_port_bxcan_driver.c $(PORT_DRIVER_TEST_SRC) $(PORT_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) $(PORT_TEST_CFLAGS) -DPORT_REG_MOCK $< $(PORT_DRIVER_TEST_SRC) -lcmocka -lm -o $@
+$(BUILD)/tests/port_stm32f4-san/test_port_bxcan_driver: $(PORT_TEST_DIR)/test_port_bxcan_driver.c $(PORT_DRIVER_TEST_SRC) $(PORT_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(SAN_CFLAGS) $(PORT_TEST_CFLAGS) -DPORT_REG_MOCK $< $(PORT_DRIVER_TEST_SRC) -lcmocka -lm -o $@
+# The QEMU scenario compiled natively against the native core: its SCENARIO
+# line must equal the Thumb-2 image's (tests/python/port).
+$(PORT_NATIVE_SCEN): $(PORT_TEST_DIR)/scenario_native.c $(PORT_DIR)/src/scenario.c $(PORT_LOGIC_SRC) $(PORT_HDR) $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) -I$(PORT_DIR)/include $< $(PORT_DIR)/src/scenario.c $(PORT_LOGIC_SRC) $(CORE_LIB) -o $@
+
+port-native-scenario: $(PORT_NATIVE_SCEN)
+
+port-test-c: $(PORT_TEST_BIN) $(PORT_TEST_SAN_BIN)
+	@set -e; for t in $^; do echo "== $$t"; UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $$t; done
+
+# ---- image checks: vector table, no floating point, QEMU boot test
+port-check: $(FW_ELF) $(FWQ_ELF) $(PORT_NATIVE_SCEN)
+	$(PORT_PY) $(PORT_DIR)/tools/check_image.py $(FW_ELF) $(FWQ_ELF)
+	$(PORT_PY) $(PORT_DIR)/tools/run_qemu.py --qemu $(QEMU_ARM) --elf $(FWQ_ELF) \
+		--log $(FWQ_DIR)/qemu.log --native $(PORT_NATIVE_SCEN)
+
+# ---- bench: sizes and stack of the real image, tick cost from the QEMU run
+port-bench: $(FW_ELF) $(FWQ_ELF)
+	@mkdir -p $(BUILD)/bench
+	$(PORT_PY) $(PORT_DIR)/tools/mcu_bench.py --elf $(FW_ELF) --obj-dir $(FW_DIR)/obj \
+		--qemu-elf $(FWQ_ELF) --qemu $(QEMU_ARM) --out $(BUILD)/bench/mcu.part.json
+
+TEST_C_TARGETS += port-test-c
+TEST_EXTRA_TARGETS += port-check
+BENCH_TARGETS += port-bench

@@ -1,0 +1,75 @@
+/*
+ * stm32f4.ld - linker script for the STM32F405/407 (RM0090 2.3 memory map):
+ * 1 MiB flash at 0x08000000 (aliased at 0 when booting from flash), 128 KiB
+ * contiguous SRAM1+SRAM2 at 0x20000000. The 64 KiB CCM RAM is unused.
+ *
+ * The stack sits at the bottom of SRAM, below .data and .bss: a stack
+ * overflow runs into the reserved region under 0x20000000 and raises a bus
+ * fault instead of silently overwriting variables. The RAM footprint is the
+ * end of .bss minus the start of SRAM (reported by make bench).
+ */
+ENTRY(Reset_Handler)
+
+STACK_SIZE = DEFINED(STACK_SIZE) ? STACK_SIZE : 4096;
+
+MEMORY
+{
+    FLASH (rx)  : ORIGIN = 0x08000000, LENGTH = 1024K
+    RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 128K
+}
+
+SECTIONS
+{
+    .isr_vector : ALIGN(4)
+    {
+        KEEP(*(.isr_vector))
+    } > FLASH
+
+    .text : ALIGN(4)
+    {
+        *(.text .text.*)
+        *(.rodata .rodata.*)
+        KEEP(*(.init))
+        KEEP(*(.fini))
+        . = ALIGN(4);
+    } > FLASH
+
+    .ARM.exidx : ALIGN(4)
+    {
+        __exidx_start = .;
+        *(.ARM.exidx* .gnu.linkonce.armexidx.*)
+        __exidx_end = .;
+    } > FLASH
+
+    .stack (NOLOAD) : ALIGN(8)
+    {
+        _sstack = .;
+        . = . + STACK_SIZE;
+        . = ALIGN(8);
+        _estack = .;           /* initial SP, 8-byte aligned (AAPCS) */
+    } > RAM
+
+    .data : ALIGN(4)
+    {
+        _sdata = .;
+        *(.data .data.*)
+        . = ALIGN(4);
+        _edata = .;
+    } > RAM AT > FLASH
+    _sidata = LOADADDR(.data);
+
+    .bss (NOLOAD) : ALIGN(4)
+    {
+        _sbss = .;
+        *(.bss .bss.*)
+        *(COMMON)
+        . = ALIGN(4);
+        _ebss = .;
+    } > RAM
+    _ram_used_end = .;
+
+    /DISCARD/ :
+    {
+        *(.ARM.attributes.discard)
+    }
+}
