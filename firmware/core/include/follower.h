@@ -3,11 +3,16 @@
  *
  * q (12) is the norm of a normalised vector, so q = 1 wherever grad P != 0:
  * v = K_q (16) is a constant cruise speed ("paper" mode). "practical" mode
- * scales v down linearly inside slow_radius of the goal (to min_speed).
+ * scales v down linearly inside slow_radius of the goal, floored at
+ * min_speed: v = max(min_speed, K_q * d / slow_radius) for d < slow_radius
+ * (slow_radius <= 0 disables it).
  * phi (13)-(15) is the heading error seen from the robot:
- * phi = wrap(atan2(g_y, g_x) - theta) (NOTES.md: the printed Rot(theta) is
- * Rot(-theta) for a counter-clockwise theta). dv = K_phi phi (17),
- * v_R = v + dv, v_L = v - dv (18). Within goal_tolerance the robot stops.
+ * phi = wrap(atan2(g_y, g_x) - theta) in (-pi, pi] (NOTES.md: the printed
+ * Rot(theta) is Rot(-theta) for a counter-clockwise theta); a direction
+ * exactly behind the robot gives phi = +pi. dv = K_phi phi (17),
+ * v_R = v + dv, v_L = v - dv (18). Within goal_tolerance (d < tolerance) or
+ * without a direction the robot stops: every output 0. Error bounds and the
+ * departures from the printed paper: follower.c.
  */
 #ifndef SWIPENAV_FOLLOWER_H
 #define SWIPENAV_FOLLOWER_H
