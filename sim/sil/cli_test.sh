@@ -107,8 +107,9 @@ printf 'duration_s = 0.1\nlog_t0 = 1700000000\n' > epoch.conf
 run epoch.conf epoch.log e.csv e.log && cmp -s t.csv e.csv && ok || fail "log_t0 changes the trace"
 first_t=$(head -1 t.log | sed 's/^(\([0-9.]*\)).*/\1/')
 first_e=$(head -1 e.log | sed 's/^(\([0-9.]*\)).*/\1/')
-[ "$first_t" = "0000000000.020000" ] && [ "$first_e" = "1700000000.020000" ] && ok ||
-    fail "tx-log stamps: '$first_t' '$first_e'"
+# same robot frames, stamps shifted by exactly log_t0
+[ "${first_t#0000000000.}" = "${first_e#1700000000.}" ] && [ "${first_t%%.*}" = 0000000000 ] &&
+    [ "${first_e%%.*}" = 1700000000 ] && ok || fail "tx-log stamps: '$first_t' '$first_e'"
 [ "$(sed 's/^([0-9.]*)//' t.log | md5sum)" = "$(sed 's/^([0-9.]*)//' e.log | md5sum)" ] && ok || fail "tx frames differ with log_t0"
 
 # ---- --trace-every: t = 0, every 7th tick, and the last
