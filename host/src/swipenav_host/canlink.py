@@ -1,0 +1,285 @@
+"""The daemon's CAN link to one robot node, through python-can only.
+
+* Opens the bus with can.Bus(**kwargs): the options not given come from
+  python-can's configuration (config file, CAN_INTERFACE / CAN_CHANNEL).
+* Never lets the CAN side stop the daemon: an interface that is missing, down
+  or erroring (bus-off, transmit buffer full) is reported once, in one line,
+  and retried with a doubling backoff; when sending works again the current
+  w_o is sent again at once.
+* Sends SetWeights (set_w_o = 1, set_w_g = 0) and the operator Heartbeat,
+  encoded with cantools from the project's DBC (protocol.encode).
+* Listens (can.Notifier) for the node's Status and CommandReject frames and
+  hands them to the daemon as RobotEvent objects: the w_o the robot actually
+  applied, and every reject with its reason.
+
+All methods are called from the daemon's main loop; only the Notifier's
+listener runs in python-can's thread and it only fills a queue.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional
+
+import can
+
+from . import protocol
+from .cli import describe_bus
+
+log = logging.getLogger(__name__)
+
+W_O_TOLERANCE = 0.0005  # half the DBC resolution of w_o
+RECONCILE_AFTER = 1.0  # s: resend when the robot's w_o differs this long after a send
+
+
+@dataclass(frozen=True)
+class RobotEvent:
+    kind: str  # "status" | "reject" | "link"
+    t: float  # time.monotonic() when received
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+class _Listener(can.Listener):
+    def __init__(self, link: "CanLink") -> None:
+        self.link = link
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self.link._on_frame(msg)
+
+    def on_error(self, exc: Exception) -> None:
+        self.link._on_rx_error(exc)
+
+
+class CanLink:
+    def __init__(self, node: int, bus_kwargs: dict[str, Any], *,
+                 heartbeat_hz: float = 10.0, reconnect_initial: float = 0.5, reconnect_max: float = 5.0,
+                 w_g_placeholder: float = 40.0,
+                 bus_factory: Callable[..., can.BusABC] | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.node = protocol.check_node_id(node)
+        self.bus_kwargs = dict(bus_kwargs)
+        self.heartbeat_period = 1.0 / heartbeat_hz
+        self.reconnect_initial = reconnect_initial
+        self.reconnect_max = reconnect_max
+        self.w_g_placeholder = w_g_placeholder
+        self._factory = bus_factory or (lambda **kw: can.Bus(**kw))
+        self._clock = clock
+        self.bus: Optional[can.BusABC] = None
+        self._notifier: Optional[can.Notifier] = None
+        self._events: "queue.Queue[RobotEvent]" = queue.Queue()
+        self._rx_broken: Optional[Exception] = None
+        self._next_attempt = 0.0
+        self._backoff = reconnect_initial
+        self._down_reason: Optional[str] = None  # reported once per outage
+        self.desired_w_o: Optional[float] = None
+        self._w_o_pending = False
+        self._last_w_o_send = -1e9
+        self._rejected_since_send = False
+        self._hb_next = 0.0
+        self._hb_counter = 0
+        self.sent_weights: list[tuple[float, float]] = []  # (clock, w_o) of each SetWeights sent
+        self.heartbeats_sent = 0
+        self.last_status: Optional[dict[str, Any]] = None
+        self._status_w_o: Optional[float] = None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def up(self) -> bool:
+        return self.bus is not None and self._down_reason is None
+
+    def _report_down(self, reason: str) -> None:
+        if self._down_reason != reason:
+            log.error("CAN %s: %s; the daemon keeps running and retries", describe_bus(self.bus_kwargs), reason)
+            self._events.put(RobotEvent("link", self._clock(), {"up": False, "reason": reason}))
+        self._down_reason = reason
+        now = self._clock()
+        self._next_attempt = now + self._backoff
+        self._backoff = min(self._backoff * 2.0, self.reconnect_max)
+        self._w_o_pending = self.desired_w_o is not None
+
+    def _report_up(self) -> None:
+        if self._down_reason is not None:
+            log.warning("CAN %s: working again; resending w_o", describe_bus(self.bus_kwargs))
+            self._events.put(RobotEvent("link", self._clock(), {"up": True}))
+        self._down_reason = None
+        self._backoff = self.reconnect_initial
+
+    # ------------------------------------------------------------------ bus
+    def _open(self) -> bool:
+        try:
+            bus = self._factory(**self.bus_kwargs)
+        except can.CanInterfaceNotImplementedError as exc:
+            hint = ("" if "interface" in self.bus_kwargs else
+                    " (no CAN interface configured: pass --interface/--channel, set CAN_INTERFACE/CAN_CHANNEL "
+                    "or write a python-can config file such as ~/.canrc)")
+            self._report_down(f"interface not available: {exc}{hint}")
+            return False
+        except (can.CanError, OSError, ValueError, ImportError) as exc:
+            self._report_down(f"cannot open the bus: {type(exc).__name__}: {exc}")
+            return False
+        self.bus = bus
+        self._rx_broken = None
+        try:
+            self._notifier = can.Notifier(bus, [_Listener(self)], timeout=0.1)
+        except Exception as exc:  # noqa: BLE001 - any bus may refuse a reader
+            self._report_down(f"cannot read from the bus: {exc}")
+            self._close_bus()
+            return False
+        self._w_o_pending = self.desired_w_o is not None
+        log.info("CAN: opened %s (%s), node %d", describe_bus(self.bus_kwargs), bus.channel_info, self.node)
+        return True
+
+    def _close_bus(self) -> None:
+        if self._notifier is not None:
+            try:
+                self._notifier.stop(timeout=0.5)
+            except Exception:  # noqa: BLE001
+                pass
+            self._notifier = None
+        if self.bus is not None:
+            try:
+                self.bus.shutdown()
+            except Exception:  # noqa: BLE001
+                pass
+            self.bus = None
+
+    def close(self) -> None:
+        self._close_bus()
+
+    def _send(self, msg: can.Message) -> bool:
+        if self.bus is None:
+            return False
+        try:
+            self.bus.send(msg, timeout=0.02)
+        except can.CanOperationError as exc:
+            text = str(exc)
+            low = text.lower()
+            if "buffer" in low or "no buffer space" in low or getattr(exc, "error_code", None) == 105:
+                why = f"transmit buffer full ({text})"
+            elif "bus-off" in low or "bus off" in low:
+                why = f"bus-off ({text})"
+            elif "down" in low or getattr(exc, "error_code", None) == 100:
+                why = f"network down ({text})"
+            else:
+                why = f"send failed: {text}"
+            self._report_down(why)
+            return False
+        except (can.CanError, OSError, ValueError) as exc:
+            self._report_down(f"send failed: {type(exc).__name__}: {exc}")
+            return False
+        if self._down_reason is not None:
+            self._report_up()
+            self._w_o_pending = self.desired_w_o is not None and msg.arbitration_id != self._weights_id()
+        return True
+
+    def _weights_id(self) -> int:
+        return protocol.can_id(self.node, protocol.message("SetWeights").frame_id)
+
+    # ------------------------------------------------------------------ api
+    def poll(self) -> None:
+        """(Re)open the bus when due, recover from reader errors, resend a
+        pending w_o. Call every frame."""
+        now = self._clock()
+        if self._rx_broken is not None:
+            exc, self._rx_broken = self._rx_broken, None
+            self._close_bus()
+            self._report_down(f"receive failed: {type(exc).__name__}: {exc}")
+        if self.bus is None:
+            if now < self._next_attempt or not self._open():
+                return
+            self._report_up()
+        elif self._down_reason is not None and now < self._next_attempt:
+            return
+        if self._w_o_pending:
+            self._send_weights()
+
+    def set_w_o(self, w_o: float) -> bool:
+        """Make w_o the desired value and send it now if the link allows; True
+        when the frame went out."""
+        self.desired_w_o = w_o
+        self._rejected_since_send = False
+        self._w_o_pending = True
+        if self.bus is None or (self._down_reason is not None and self._clock() < self._next_attempt):
+            return False
+        return self._send_weights()
+
+    def _send_weights(self) -> bool:
+        assert self.desired_w_o is not None
+        frame = protocol.encode(self.node, "SetWeights", {
+            "w_o": self.desired_w_o, "w_g": self.w_g_placeholder, "set_w_o": 1, "set_w_g": 0,
+        })
+        ok = self._send(frame)
+        if ok:
+            self._w_o_pending = False
+            self._last_w_o_send = self._clock()
+            self.sent_weights.append((self._last_w_o_send, self.desired_w_o))
+        return ok
+
+    def heartbeat(self) -> bool:
+        """Send the operator heartbeat if its period has elapsed."""
+        now = self._clock()
+        if now < self._hb_next or self.bus is None:
+            return False
+        if self._down_reason is not None and now < self._next_attempt:
+            return False
+        self._hb_next = now + self.heartbeat_period
+        frame = protocol.encode(self.node, "Heartbeat", {"counter": self._hb_counter})
+        if self._send(frame):
+            self._hb_counter = (self._hb_counter + 1) & 0xFF
+            self.heartbeats_sent += 1
+            if self._w_o_pending:
+                self._send_weights()
+            return True
+        return False
+
+    def events(self) -> list[RobotEvent]:
+        out = []
+        while True:
+            try:
+                out.append(self._events.get_nowait())
+            except queue.Empty:
+                return out
+
+    # ------------------------------------------------------------------ rx (notifier thread)
+    def _on_rx_error(self, exc: Exception) -> None:
+        self._rx_broken = exc
+
+    def _on_frame(self, msg: can.Message) -> None:
+        if msg.is_error_frame:
+            self._events.put(RobotEvent("bus_error", self._clock(), {"id": msg.arbitration_id}))
+            return
+        try:
+            d = protocol.decode(msg, decode_choices=True)
+        except protocol.ProtocolError as exc:
+            log.warning("CAN: %s", exc)
+            return
+        if d is None or d.node_id != self.node:
+            return
+        now = self._clock()
+        if d.name == "Status":
+            sig = {k: (str(v) if not isinstance(v, (int, float)) else v) for k, v in d.signals.items()}
+            self.last_status = sig
+            w = round(float(sig["w_o"]), 3)
+            changed = self._status_w_o is None or abs(w - self._status_w_o) > W_O_TOLERANCE
+            self._status_w_o = w
+            self._events.put(RobotEvent("status", now, {"w_o": w, "changed": changed, "signals": sig}))
+            want = self.desired_w_o
+            if (want is not None and abs(w - want) > W_O_TOLERANCE and not self._rejected_since_send
+                    and now - self._last_w_o_send > RECONCILE_AFTER and not self._w_o_pending):
+                # the robot runs another w_o (it reverted after a heartbeat
+                # timeout, or was reset): ours goes out again
+                log.info("robot node %d applies w_o %.3f, the daemon's is %.3f: resending", self.node, w, want)
+                self._w_o_pending = True
+        elif d.name == "CommandReject":
+            sig = {k: (str(v) if not isinstance(v, (int, float)) else v) for k, v in d.signals.items()}
+            rid = int(d.signals["rejected_id"]) if isinstance(d.signals["rejected_id"], int) else -1
+            try:
+                sig["rejected_command"] = protocol.load_database().get_message_by_frame_id(rid).name
+            except KeyError:
+                sig["rejected_command"] = f"id {rid}"
+            if sig["rejected_command"] == "SetWeights":
+                self._rejected_since_send = True
+            self._events.put(RobotEvent("reject", now, sig))

@@ -1,0 +1,410 @@
+"""gesture-daemon: the operator side of the paper's gesture interface.
+
+Camera (or a recorded video) -> light-pen detection -> swipe classifier ->
+w_o policy -> SetWeights to the robot over CAN, with the operator heartbeat,
+and the robot's Status / CommandReject frames reported back.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Optional, TextIO
+
+import cv2
+import numpy as np
+
+from . import __version__, config as config_mod
+from .canlink import CanLink
+from .capture import CameraSource, CameraUnavailable, VideoError, VideoFileSource
+from .cli import (CAN_HELP, ArgParser, UsageError, add_can_arguments, bus_kwargs, nonneg_float,
+                  positive_float, quiet_opencv, setup_logging)
+from .config import ConfigError, DaemonConfig
+from .detection import Candidate, PenDetector
+from .overlay import Overlay, display_available
+from .policy import WoPolicy
+from .swipe import SwipeClassifier, SwipeEvent
+
+log = logging.getLogger("gesture-daemon")
+
+
+class Pipeline:
+    """Detection and classification for one stream: frame -> swipes."""
+
+    def __init__(self, cfg: DaemonConfig, width: int) -> None:
+        self.cfg = cfg
+        self.detector = PenDetector(cfg.detector)
+        self.classifier = SwipeClassifier(cfg.swipe, width)
+        self.candidates: list[Candidate] = []
+
+    def process(self, index: int, t: float, frame: np.ndarray) -> list[SwipeEvent]:
+        if self.cfg.capture.mirror:
+            frame = cv2.flip(frame, 1)
+        self.candidates = self.detector.process(frame)
+        return self.classifier.update(index, t, self.candidates)
+
+
+class JsonOut:
+    """One JSON object per line on stdout (the daemon's real output)."""
+
+    def __init__(self, enabled: bool, stream: TextIO | None = None) -> None:
+        self.enabled = enabled
+        self.stream = stream or sys.stdout
+        self._lock = threading.Lock()
+
+    def emit(self, obj: dict[str, Any]) -> None:
+        if not self.enabled:
+            return
+        with self._lock:
+            self.stream.write(json.dumps(obj, separators=(",", ":")) + "\n")
+            self.stream.flush()
+
+
+def _r(v: float, n: int = 3) -> float:
+    return round(float(v), n)
+
+
+@dataclass
+class RunResult:
+    frames: int = 0
+    swipes: int = 0
+    w_o: float = 0.0
+    exit_status: int = 0
+
+
+class Daemon:
+    def __init__(self, cfg: DaemonConfig, *, source: Any, out: JsonOut, link: Optional[CanLink],
+                 realtime: bool = False, preview: bool = False, record: Optional[str] = None,
+                 record_overlay: Optional[str] = None, linger: float = 0.0, exit_on_end: bool = True,
+                 max_frames: int = 0, stop: Optional[threading.Event] = None) -> None:
+        self.cfg = cfg
+        self.source = source
+        self.out = out
+        self.link = link
+        self.realtime = realtime
+        self.preview = preview
+        self.record_path = record
+        self.record_overlay_path = record_overlay
+        self.linger = linger
+        self.exit_on_end = exit_on_end
+        self.max_frames = max_frames
+        self.stop = stop or threading.Event()
+        self.policy = WoPolicy(cfg.policy)
+        self.pipeline: Optional[Pipeline] = None
+        self.overlay = Overlay()
+        self._writers: dict[str, cv2.VideoWriter] = {}
+        self.t = 0.0
+        self.frame_index = -1
+        self.applied_w_o: Optional[float] = None
+        self.result = RunResult(w_o=self.policy.value)
+
+    # --------------------------------------------------------------
+    def _writer(self, path: str, frame: np.ndarray, fps: float) -> cv2.VideoWriter:
+        w = self._writers.get(path)
+        if w is None:
+            h, wd = frame.shape[:2]
+            w = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), fps, (wd, h))
+            if not w.isOpened():
+                raise UsageError(f"--record {path}: cannot write a video there (expected a writable path ending in .avi)")
+            self._writers[path] = w
+        return w
+
+    def _drain_link(self) -> None:
+        if self.link is None:
+            return
+        for ev in self.link.events():
+            if ev.kind == "status":
+                if ev.data["changed"]:
+                    self.applied_w_o = ev.data["w_o"]
+                    log.info("robot node %d applies w_o %.3f", self.link.node, ev.data["w_o"])
+                    self.out.emit({"event": "robot_w_o", "frame": self.frame_index, "t": _r(self.t),
+                                   "w_o": ev.data["w_o"], "state": ev.data["signals"].get("state"),
+                                   "heartbeat_ok": ev.data["signals"].get("heartbeat_ok")})
+            elif ev.kind == "reject":
+                log.warning("robot node %d rejected %s: %s (signal %s)", self.link.node,
+                            ev.data.get("rejected_command"), ev.data.get("reason"), ev.data.get("signal"))
+                self.out.emit({"event": "reject", "frame": self.frame_index, "t": _r(self.t), **ev.data})
+            elif ev.kind == "link":
+                self.out.emit({"event": "can", "frame": self.frame_index, "t": _r(self.t), **ev.data})
+            elif ev.kind == "bus_error":
+                log.warning("CAN error frame received (id %#x)", ev.data.get("id", 0))
+
+    def _service_link(self) -> None:
+        if self.link is not None:
+            self.link.poll()
+            self.link.heartbeat()
+            self._drain_link()
+
+    def _on_swipe(self, ev: SwipeEvent) -> None:
+        if ev.suppressed:
+            log.debug("swipe %s at frame %d inside the refractory time: ignored", ev.direction, ev.frame)
+            return
+        self.overlay.add(ev)
+        self.result.swipes += 1
+        change = self.policy.apply(ev.direction)
+        W = float(self.source.width or 1)
+        self.out.emit({"event": "swipe", "frame": ev.frame, "t": _r(ev.t), "direction": ev.direction,
+                       "x": _r(ev.x, 1), "y": _r(ev.y, 1), "dx": _r(ev.dx / W), "speed": _r(ev.speed, 2),
+                       "duration": _r(ev.duration)})
+        log.info("frame %d t=%.3f: swipe %s -> w_o %.3f%s", ev.frame, ev.t, ev.direction, change.value,
+                 " (clamped)" if change.clamped else "")
+        if not change.changed:
+            return
+        sent = self.link.set_w_o(change.value) if self.link is not None else False
+        self.result.w_o = change.value
+        self.out.emit({"event": "w_o", "frame": ev.frame, "t": _r(ev.t), "w_o": change.value,
+                       "previous": change.previous, "clamped": change.clamped, "sent": sent,
+                       **({"dry_run": True} if self.link is None else {})})
+
+    # --------------------------------------------------------------
+    def run(self) -> RunResult:
+        src = self.source
+        if self.link is not None:
+            self.link.set_w_o(self.policy.value)  # the robot starts from ours
+            self.link.poll()
+        self.out.emit({"event": "start", "t": 0.0, "w_o": self.policy.value,
+                       "source": str(getattr(src, "path", getattr(src, "spec", "?"))),
+                       "fps": _r(getattr(src, "fps", 0.0), 2), "dry_run": self.link is None})
+        wall0 = time.monotonic()
+        try:
+            while not self.stop.is_set():
+                frame = src.read()
+                if frame is None:
+                    break
+                self.frame_index = src.index
+                self.t = src.frame_time()
+                if self.pipeline is None:
+                    self.pipeline = Pipeline(self.cfg, frame.shape[1])
+                elif self.pipeline.classifier.width != frame.shape[1]:
+                    log.warning("frame size changed to %dx%d: tracks reset", frame.shape[1], frame.shape[0])
+                    self.pipeline = Pipeline(self.cfg, frame.shape[1])
+                for ev in self.pipeline.process(self.frame_index, self.t, frame):
+                    self._on_swipe(ev)
+                self._service_link()
+                self.result.frames += 1
+                if self.record_path:
+                    self._writer(self.record_path, frame, src.fps).write(frame)
+                if self.preview or self.record_overlay_path:
+                    img = self.overlay.draw(frame, self.t, self.pipeline.detector, self.pipeline.candidates,
+                                            self.pipeline.classifier, self.policy.value, self.applied_w_o,
+                                            "-" if self.link is None else ("up" if self.link.up else "down"))
+                    if self.record_overlay_path:
+                        self._writer(self.record_overlay_path, img, src.fps).write(img)
+                    if self.preview:
+                        cv2.imshow("swipenav preview", img)
+                        if (cv2.waitKey(1) & 0xFF) in (ord("q"), 27):
+                            self.stop.set()
+                if self.max_frames and self.result.frames >= self.max_frames:
+                    break
+                if self.realtime:
+                    delay = wall0 + self.t + 1.0 / src.fps - time.monotonic()
+                    if delay > 0:
+                        self.stop.wait(delay)
+            # end of the video (or stopped)
+            if not self.stop.is_set() and self.link is not None and (self.linger > 0 or not self.exit_on_end):
+                log.info("end of input: heartbeating %s", f"for {self.linger:g} s" if self.exit_on_end else "until stopped")
+                until = time.monotonic() + self.linger
+                while not self.stop.is_set() and (not self.exit_on_end or time.monotonic() < until):
+                    self._service_link()
+                    self.stop.wait(0.02)
+            self._service_link()
+        finally:
+            for w in self._writers.values():
+                w.release()
+            if self.link is not None:
+                self.link.close()
+            if self.preview:
+                try:
+                    cv2.destroyAllWindows()
+                except cv2.error:
+                    pass
+        self.result.w_o = self.policy.value
+        self.out.emit({"event": "end", "frame": self.frame_index, "t": _r(self.t), "frames": self.result.frames,
+                       "swipes": self.result.swipes, "w_o": self.policy.value,
+                       "applied_w_o": self.applied_w_o})
+        return self.result
+
+
+# ---------------------------------------------------------------------- CLI
+DESCRIPTION = """\
+Detect light-pen swipes in front of a camera and steer the robot's repulsive
+weight w_o (paper eq. 10, Figure 4): a swipe to the right raises w_o, a swipe
+to the left lowers it. Each change goes to the robot as a SetWeights frame
+(set_w_o=1) over CAN; an operator Heartbeat is sent while frames arrive, and
+the robot's Status (the w_o it applied) and CommandReject frames are reported.
+
+  gesture-daemon --camera 0 --interface socketcan --channel can0
+  gesture-daemon --video clip.avi --dry-run --json --fast
+  gesture-daemon calibrate --camera 0 --seconds 3 -o pen.toml   (see calibrate --help)
+
+Directions are those of the image (+x is right); with --mirror (a camera that
+faces the operator) they are the operator's."""
+
+EPILOG = CAN_HELP + """
+
+Output: --json prints one JSON object per line on stdout: start, swipe
+(frame, t, direction, ...), w_o (frame, t, w_o, previous, clamped, sent),
+robot_w_o (the w_o the robot reports in Status), reject (CommandReject), can
+(link down/up), end. Logs go to stderr.
+
+Exit status: 0 at the end of a video or on SIGINT/SIGTERM; 1 when the camera
+cannot be opened within --camera-retries; 2 for a bad option, config value or
+video file (one line on stderr)."""
+
+
+def build_parser() -> ArgParser:
+    ap = ArgParser(prog="gesture-daemon", description=DESCRIPTION, epilog=EPILOG)
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    ap.add_argument("--config", metavar="FILE",
+                    help="TOML file with [detector], [swipe], [policy], [capture] and [can] settings "
+                         "(see --print-config for every key and its default)")
+    src = ap.add_mutually_exclusive_group()
+    src.add_argument("--camera", metavar="SPEC",
+                     help="camera index (0, 1, ...) or device path (/dev/video2); default: capture.camera "
+                          "of the config, else 0")
+    src.add_argument("--video", metavar="FILE", help="replay a recorded video file instead of a camera")
+    ap.add_argument("--fast", action="store_true",
+                    help="with --video: process frames as fast as possible instead of at the file's frame rate")
+    ap.add_argument("--dry-run", action="store_true", help="open no CAN bus and send nothing (detection and w_o only)")
+    ap.add_argument("--json", action="store_true",
+                    help="print one JSON object per line for every swipe and every w_o change (with frame "
+                         "index and frame time) and for robot reports")
+    ap.add_argument("--preview", action="store_true",
+                    help="show a window with the mask, the tracked pen and the swipes (needs a display and "
+                         "an OpenCV with GUI; without one a warning is logged and the run goes on); q quits")
+    ap.add_argument("--record", metavar="FILE", help="also write the captured frames to FILE (MJPG .avi), "
+                                                     "replayable with --video")
+    ap.add_argument("--record-overlay", metavar="FILE", help="write the preview picture to FILE (MJPG .avi)")
+    ap.add_argument("--mirror", action="store_true", default=None,
+                    help="flip frames left-right first (camera facing the operator: right = operator's right)")
+    ap.add_argument("--linger", type=nonneg_float, default=0.0, metavar="S",
+                    help="at the end of a video keep heartbeating (and reporting robot frames) S more seconds "
+                         "before exiting (default 0)")
+    ap.add_argument("--no-exit-on-end", dest="exit_on_end", action="store_false",
+                    help="at the end of a video keep heartbeating until SIGINT/SIGTERM (default: exit at the "
+                         "end, after --linger)")
+    ap.add_argument("--max-frames", type=int, default=0, metavar="N",
+                    help="stop after N frames (0: no limit)")
+    ap.add_argument("--camera-retries", type=int, metavar="N",
+                    help="reopen attempts for a missing or lost camera before giving up (0: forever; "
+                         "default capture.retries)")
+    ap.add_argument("--camera-backoff", type=positive_float, metavar="S",
+                    help="first delay between camera reopen attempts, doubling up to capture.retry_max "
+                         "(default capture.retry_initial)")
+    add_can_arguments(ap)
+    ap.add_argument("--print-config", action="store_true",
+                    help="print the effective configuration as TOML and exit")
+    ap.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    ap.add_argument("-q", "--quiet", action="store_true", help="warnings and errors only")
+    return ap
+
+
+def effective_config(args: Any) -> DaemonConfig:
+    cfg = config_mod.load(args.config)
+    if args.camera is not None:
+        cfg.capture.camera = args.camera
+    if args.mirror:
+        cfg.capture.mirror = True
+    if args.camera_retries is not None:
+        if args.camera_retries < 0:
+            raise ConfigError(f"--camera-retries {args.camera_retries}: expected an integer >= 0 (0: forever)")
+        cfg.capture.retries = args.camera_retries
+    if args.camera_backoff is not None:
+        cfg.capture.retry_initial = args.camera_backoff
+        cfg.capture.retry_max = max(cfg.capture.retry_max, args.camera_backoff)
+    if args.interface:
+        cfg.can.interface = args.interface
+    if args.channel:
+        cfg.can.channel = args.channel
+    if args.bitrate:
+        cfg.can.bitrate = args.bitrate
+    if args.node is not None:
+        cfg.can.node = args.node
+    if cfg.can.interface:
+        from .cli import interface_name
+        import argparse
+
+        try:
+            interface_name(cfg.can.interface)
+        except argparse.ArgumentTypeError as exc:
+            raise ConfigError(f"can.interface = {exc}") from None
+    return config_mod.validate(cfg)
+
+
+def make_link(cfg: DaemonConfig, bus_factory: Callable[..., Any] | None = None) -> CanLink:
+    c = cfg.can
+    return CanLink(c.node, bus_kwargs(c.interface, c.channel, c.bitrate),
+                   heartbeat_hz=c.heartbeat_hz, reconnect_initial=c.reconnect_initial,
+                   reconnect_max=c.reconnect_max, w_g_placeholder=c.w_g_placeholder, bus_factory=bus_factory)
+
+
+def main(argv: list[str] | None = None, *, bus_factory: Callable[..., Any] | None = None,
+         stdout: TextIO | None = None, stop: threading.Event | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "calibrate":
+        from .calibrate import main as calibrate_main
+
+        return calibrate_main(argv[1:])
+    if argv and argv[0] == "run":
+        argv = argv[1:]
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    setup_logging(args.verbose, args.quiet)
+    quiet_opencv(args.verbose)
+    try:
+        cfg = effective_config(args)
+        if args.max_frames < 0:
+            raise UsageError(f"--max-frames {args.max_frames}: expected an integer >= 0")
+        if args.print_config:
+            (stdout or sys.stdout).write(config_mod.to_toml(cfg))
+            return 0
+        if args.fast and not args.video:
+            raise UsageError("--fast: only with --video FILE (a camera runs at its own rate)")
+        if stop is None:  # the command line: SIGINT / SIGTERM end the run cleanly
+            stop = threading.Event()
+            if threading.current_thread() is threading.main_thread():
+                for sig in (signal.SIGINT, signal.SIGTERM):
+                    signal.signal(sig, lambda *_: stop.set())
+        if args.video:
+            source: Any = VideoFileSource(args.video)
+        else:
+            c = cfg.capture
+            source = CameraSource(c.camera, width=c.width, height=c.height, fps=c.fps, retries=c.retries,
+                                  retry_initial=c.retry_initial, retry_max=c.retry_max, stop=stop.is_set,
+                                  sleep=lambda s: stop.wait(s))
+        for p in (args.record, args.record_overlay):
+            if p and not Path(p).parent.is_dir():
+                raise UsageError(f"--record {p}: no such directory {Path(p).parent} (expected a writable .avi path)")
+        preview = args.preview
+        if preview:
+            ok, why = display_available()
+            if not ok:
+                log.warning("--preview: %s; running without the window", why)
+                preview = False
+        out = JsonOut(args.json, stdout)
+        if isinstance(source, CameraSource):
+            source.on_outage = lambda msg: out.emit({"event": "camera", "message": msg})
+        link = None if args.dry_run else make_link(cfg, bus_factory)
+        daemon = Daemon(cfg, source=source, out=out, link=link, realtime=bool(args.video) and not args.fast,
+                        preview=preview, record=args.record, record_overlay=args.record_overlay,
+                        linger=args.linger, exit_on_end=args.exit_on_end, max_frames=args.max_frames, stop=stop)
+        daemon.run()
+        return 0
+    except (ConfigError, UsageError, VideoError) as exc:
+        ap.fail(str(exc))
+    except CameraUnavailable as exc:
+        log.error("%s", exc)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

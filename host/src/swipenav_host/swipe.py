@@ -1,0 +1,249 @@
+"""Tracking the pen and classifying swipes (paper section 2.2, Figure 4).
+
+Per the paper, the gesture input is generated from the device state of the
+current frame and of the frame before: each lit blob is followed by a track
+whose velocity is (p_k - p_{k-1}) / (t_k - t_{k-1}). Several blobs are tracked
+at once (the pen, a lamp, a blinking LED...): a blob joins the track whose
+predicted position p + v dt is nearest, within a gate of
+gate_base + gate_speed |v| dt (+ gate_young for a track seen fewer than 3
+times) frame widths; the pen is the track that moves like a swipe, lamps never
+do. A blob far from every prediction starts a new track, so a pen switched
+off and on somewhere else never makes a jump that looks like a swipe.
+
+A swipe (right: +x in the image, left: -x) is emitted as soon as a track's
+last max_duration seconds contain a stretch that is
+  * long enough:     |dx| >= min_displacement (frame widths),
+  * fast enough:     |dx| / dt >= min_speed (frame widths per second),
+  * horizontal:      |dy| <= max_slope * |dx|,
+  * one-directional: the x range of the stretch is at most 1.25 |dx|,
+  * seen in at least min_frames detections,
+which is at the latest the frame where the stroke ends (the pen is switched
+off, leaves the view, stops or reverses), so the w_o frame goes out in the same
+frame. The track is then latched: it emits nothing more until its stroke ends
+(it stops, reverses or disappears for more than max_gap seconds), and no track
+emits within refractory seconds of a swipe (debouncing).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from .config import SwipeConfig
+from .detection import Candidate
+
+RIGHT = "right"
+LEFT = "left"
+
+
+@dataclass(frozen=True)
+class SwipeEvent:
+    direction: str  # RIGHT or LEFT
+    frame: int  # frame index where it was recognised
+    t: float  # frame time, seconds
+    x: float  # pen position at recognition, pixels
+    y: float
+    dx: float  # horizontal displacement of the stroke, pixels
+    duration: float  # seconds of the stroke that qualified
+    speed: float  # mean horizontal speed, frame widths per second
+    track: int
+    suppressed: bool = False  # inside the refractory time of a previous swipe
+
+
+@dataclass
+class Track:
+    id: int
+    # (frame, t, x, y) of each detection, the newest last
+    history: deque = field(default_factory=lambda: deque(maxlen=256))
+    vx: float = 0.0
+    vy: float = 0.0
+    last_t: float = 0.0
+    last_frame: int = -1
+    hits: int = 0
+    latched: int = 0  # +1 after a right swipe, -1 after a left one, 0 free
+    area: float = 0.0
+
+    @property
+    def x(self) -> float:
+        return self.history[-1][2]
+
+    @property
+    def y(self) -> float:
+        return self.history[-1][3]
+
+    def predict(self, t: float) -> tuple[float, float]:
+        dt = t - self.last_t
+        return self.x + self.vx * dt, self.y + self.vy * dt
+
+
+class SwipeClassifier:
+    """Feed it one frame's candidates at a time; it returns the swipes."""
+
+    def __init__(self, cfg: SwipeConfig, frame_width: int) -> None:
+        if frame_width <= 0:
+            raise ValueError("frame width must be > 0")
+        self.cfg = cfg
+        self.width = float(frame_width)
+        self.tracks: list[Track] = []
+        self._next_id = 1
+        self._last_emit_t = -math.inf
+        self.ended_tracks = 0
+
+    # ------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget every track (a new video, or the camera came back)."""
+        self.tracks.clear()
+        self._last_emit_t = -math.inf
+
+    def pen(self) -> Track | None:
+        """The track most likely to be the pen: moving, long-lived, fresh."""
+        best, best_score = None, -1.0
+        for tr in self.tracks:
+            if len(tr.history) == 0:
+                continue
+            speed = math.hypot(tr.vx, tr.vy) / self.width
+            score = tr.hits + 50.0 * speed + (100.0 if tr.latched else 0.0)
+            if tr.last_frame == self._frame and score > best_score:
+                best, best_score = tr, score
+        return best
+
+    _frame = -1
+
+    def update(self, frame: int, t: float, candidates: list[Candidate]) -> list[SwipeEvent]:
+        cfg = self.cfg
+        W = self.width
+        self._frame = frame
+        # tracks unseen for longer than max_gap: pen off or out of view,
+        # the stroke ends (a latched track is released with it)
+        alive = [tr for tr in self.tracks if t - tr.last_t <= cfg.max_gap + 1e-9]
+        self.ended_tracks += len(self.tracks) - len(alive)
+        self.tracks = alive
+
+        # greedy nearest-prediction association within each track's gate
+        pairs: list[tuple[float, int, int]] = []
+        for ti, tr in enumerate(self.tracks):
+            px, py = tr.predict(t)
+            dt = t - tr.last_t
+            gate = cfg.gate_base * W + cfg.gate_speed * math.hypot(tr.vx, tr.vy) * dt
+            if tr.hits < 3:
+                gate += cfg.gate_young * W
+            for ci, c in enumerate(candidates):
+                d = math.hypot(c.x - px, c.y - py)
+                if d <= gate:
+                    pairs.append((d, ti, ci))
+        pairs.sort()
+        used_t: set[int] = set()
+        used_c: set[int] = set()
+        updated: list[Track] = []
+        for _, ti, ci in pairs:
+            if ti in used_t or ci in used_c:
+                continue
+            used_t.add(ti)
+            used_c.add(ci)
+            tr = self.tracks[ti]
+            self._observe(tr, frame, t, candidates[ci])
+            updated.append(tr)
+        # a moving track, seen in the previous frame, whose blob merged with
+        # another one right where it was predicted (the pen passing over a
+        # lamp) shares that blob for this frame instead of stalling
+        for d, ti, ci in pairs:
+            tr = self.tracks[ti]
+            if (ti in used_t or d > cfg.gate_base * W or tr.last_frame != frame - 1
+                    or math.hypot(tr.vx, tr.vy) < cfg.still_speed * W):
+                continue
+            used_t.add(ti)
+            self._observe(tr, frame, t, candidates[ci])
+            updated.append(tr)
+        for ci, c in enumerate(candidates):
+            if ci in used_c:
+                continue
+            if len(self.tracks) >= cfg.max_tracks:
+                # replace the stalest track not seen in this frame
+                stale = [tr for tr in self.tracks if tr.last_frame != frame]
+                if not stale:
+                    break
+                victim = min(stale, key=lambda tr: tr.last_t)
+                self.tracks.remove(victim)
+                self.ended_tracks += 1
+            tr = Track(id=self._next_id)
+            self._next_id += 1
+            tr.history.append((frame, t, c.x, c.y))
+            tr.last_t, tr.last_frame, tr.hits, tr.area = t, frame, 1, c.area
+            self.tracks.append(tr)
+
+        events: list[SwipeEvent] = []
+        for tr in updated:
+            ev = self._classify(tr, frame, t)
+            if ev is not None:
+                events.append(ev)
+        return events
+
+    # ------------------------------------------------------------------
+    def _observe(self, tr: Track, frame: int, t: float, c: Candidate) -> None:
+        cfg = self.cfg
+        dt = t - tr.last_t
+        if dt > 0:
+            # velocity from the current and the previous state (paper 2.2)
+            tr.vx = (c.x - tr.x) / dt
+            tr.vy = (c.y - tr.y) / dt
+        tr.history.append((frame, t, c.x, c.y))
+        tr.last_t, tr.last_frame = t, frame
+        tr.hits += 1
+        tr.area = c.area
+        speed = math.hypot(tr.vx, tr.vy) / self.width
+        reversed_ = tr.latched != 0 and tr.vx * tr.latched < 0 and abs(tr.vx) / self.width >= cfg.still_speed
+        if speed < cfg.still_speed or reversed_:
+            # the pen stopped (or turned back): a stroke ends here and the
+            # next one starts from this point
+            tr.latched = 0
+            last = tr.history[-1]
+            tr.history.clear()
+            tr.history.append(last)
+        # drop history older than max_duration
+        while len(tr.history) > 1 and t - tr.history[0][1] > cfg.max_duration:
+            tr.history.popleft()
+
+    def _classify(self, tr: Track, frame: int, t: float) -> SwipeEvent | None:
+        cfg = self.cfg
+        if tr.latched or len(tr.history) < cfg.min_frames:
+            return None
+        W = self.width
+        hist = tr.history
+        _, _, xn, yn = hist[-1]
+        min_dx = cfg.min_displacement * W
+        n = len(hist)
+        # scan the stretch start backwards from the newest detection, keeping
+        # the x range of the stretch (one-directional check)
+        lo = hi = xn
+        best = None
+        for i in range(n - 2, -1, -1):
+            _, ti, xi, yi = hist[i]
+            lo = min(lo, xi)
+            hi = max(hi, xi)
+            if n - i < cfg.min_frames:
+                continue
+            dx = xn - xi
+            adx = abs(dx)
+            if adx < min_dx:
+                continue
+            if hi - lo > 1.25 * adx:
+                break  # went back and forth: older starts cannot be one-way
+            dur = t - ti
+            if dur <= 0:
+                continue
+            if abs(yn - yi) > cfg.max_slope * adx:
+                continue
+            speed = adx / dur / W
+            if speed >= cfg.min_speed:
+                best = (dx, dur, speed)
+                break
+        if best is None:
+            return None
+        dx, dur, speed = best
+        direction = RIGHT if dx > 0 else LEFT
+        tr.latched = 1 if dx > 0 else -1
+        suppressed = t - self._last_emit_t < cfg.refractory
+        if not suppressed:
+            self._last_emit_t = t
+        return SwipeEvent(direction, frame, t, xn, yn, dx, dur, speed, tr.id, suppressed)

@@ -1,0 +1,589 @@
+"""Synthetic light-pen videos with ground-truth swipes, for tests and benches.
+
+A clip is a background (gradient and furniture, optionally defocused), sensor
+noise, exposure changes (auto-exposure steps of the background), distractor
+lights (static lamps, blinking LEDs, a slowly drifting reflection), a
+person-sized shape walking across, and the lit pen: a white over-exposed core
+with a coloured halo, motion-blurred along its path over the exposure time,
+switched on and off, sometimes flickering off for a frame or two mid-stroke.
+The pen follows a script of actions (off, hold, swipe, move); every swipe is a
+ground-truth event with its first and last frame.
+
+Everything is drawn from a seeded numpy Generator, so a (kind, seed, size)
+names one exact clip.
+
+Command line (python -m swipenav_host.synth --help) writes a clip and its
+ground truth as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import sys
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Iterator
+
+import cv2
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+PEN_COLOURS: dict[str, tuple[int, int, int]] = {  # BGR halo colours
+    "green": (90, 255, 110),
+    "red": (70, 60, 255),
+    "blue": (255, 140, 60),
+    "white": (235, 235, 235),
+}
+
+
+@dataclass(frozen=True)
+class Action:
+    """One piece of the pen's script, from t0 to t1 seconds.
+
+    kind: "off" (pen dark), "hold" (still at (x0, y0), with hand tremor),
+    "move" (from (x0, y0) to (x1, y1), smoothstep speed profile, not a
+    swipe), "swipe" (like move, and a ground-truth swipe).
+    Positions are in pixels. flicker: frame indexes in which the pen is off.
+    """
+
+    kind: str
+    t0: float
+    t1: float
+    x0: float = 0.0
+    y0: float = 0.0
+    x1: float = 0.0
+    y1: float = 0.0
+    flicker: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class TruthSwipe:
+    direction: str  # "right" (+x) or "left"
+    start_frame: int  # first frame of the motion
+    end_frame: int  # last frame of the stroke: the pen at its end point (or last in view)
+    t0: float
+    t1: float
+
+
+@dataclass
+class Light:
+    x: float
+    y: float
+    radius: float
+    colour: tuple[int, int, int]
+    blink_period: float = 0.0  # 0: always on
+    phase: float = 0.0
+    vx: float = 0.0  # pixels per second (a drifting reflection)
+    vy: float = 0.0
+
+
+@dataclass
+class Person:
+    t0: float
+    speed: float  # pixels per second, sign = direction
+    height: float
+    y_feet: float
+    shade: int
+
+
+@dataclass
+class Scene:
+    width: int = 640
+    height: int = 480
+    fps: float = 30.0
+    duration: float = 5.0
+    seed: int = 0
+    noise_sigma: float = 3.0
+    defocus: float = 0.0  # Gaussian sigma of the background blur, pixels
+    exposure_changes: bool = False
+    pen_radius: float = 5.0
+    pen_colour: str = "green"
+    pen_gain: float = 3.0  # core radiance in units of sensor saturation
+    pen_halo: float = 1.1  # halo brightness relative to its colour
+    exposure_time: float = 0.5  # fraction of the frame period (motion blur)
+    lights: list[Light] = field(default_factory=list)
+    people: list[Person] = field(default_factory=list)
+    actions: list[Action] = field(default_factory=list)
+    kind: str = "custom"
+
+    @property
+    def frame_count(self) -> int:
+        return int(round(self.duration * self.fps))
+
+    def truth(self) -> list[TruthSwipe]:
+        out = []
+        for a in self.actions:
+            if a.kind != "swipe":
+                continue
+            t1 = a.t1
+            # a swipe that runs out of the view ends where the pen leaves it
+            for edge in (0.0, float(self.width - 1)):
+                if (a.x0 - edge) * (a.x1 - edge) < 0:
+                    u = _inv_smoothstep((edge - a.x0) / (a.x1 - a.x0))
+                    t1 = a.t0 + u * (a.t1 - a.t0)
+            out.append(TruthSwipe(
+                direction="right" if a.x1 > a.x0 else "left",
+                start_frame=int(math.ceil(a.t0 * self.fps - 1e-9)),
+                end_frame=int(math.ceil(t1 * self.fps - 1e-9)) - 1,
+                t0=a.t0, t1=t1,
+            ))
+        return out
+
+
+def _smoothstep(u: float) -> float:
+    u = min(max(u, 0.0), 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+def _inv_smoothstep(s: float) -> float:
+    lo, hi = 0.0, 1.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        if _smoothstep(mid) < s:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+class Renderer:
+    """Draws the frames of a Scene."""
+
+    def __init__(self, scene: Scene) -> None:
+        self.scene = scene
+        rng = np.random.default_rng(scene.seed)
+        self._rng = rng
+        w, h = scene.width, scene.height
+        self._bg = _background(rng, w, h, scene.defocus)
+        sigma = scene.noise_sigma
+        bank = []
+        for _ in range(6):
+            n = rng.normal(0.0, sigma, (h, w, 3)) if sigma > 0 else np.zeros((h, w, 3))
+            bank.append((np.clip(n, 0, 255).astype(np.uint8), np.clip(-n, 0, 255).astype(np.uint8)))
+        self._noise = bank
+        self._noise_pick = rng.integers(0, len(bank), size=scene.frame_count + 1)
+        # exposure: gain steps every 0.8..2 s between 0.7 and 1.25, eased over 0.2 s
+        self._gain_knots: list[tuple[float, float]] = [(0.0, 1.0)]
+        if scene.exposure_changes:
+            t = 0.0
+            while t < scene.duration:
+                t += float(rng.uniform(0.8, 2.0))
+                self._gain_knots.append((t, float(rng.uniform(0.7, 1.25))))
+        self._tremor = rng.normal(0.0, 0.6, (scene.frame_count + 1, 2))
+        self._pen_colour = np.array(PEN_COLOURS[scene.pen_colour], np.float32)
+        self._light_cache: dict[int, tuple[np.ndarray, int, int]] = {}
+        self._bg_cache: dict[float, np.ndarray] = {}
+
+    # --------------------------------------------------------------
+    def gain(self, t: float) -> float:
+        """Exposure gain of the background at t: steps eased over 0.2 s."""
+        g_prev, g, t_last = 1.0, 1.0, 0.0
+        for tk, gk in self._gain_knots:
+            if t < tk:
+                break
+            g_prev, g, t_last = g, gk, tk
+        return g_prev + (g - g_prev) * _smoothstep((t - t_last) / 0.2)
+
+    def pen_position(self, t: float, frame: int) -> tuple[float, float] | None:
+        """Pen centre at time t, None when the pen is off."""
+        for a in self.scene.actions:
+            if a.t0 <= t < a.t1:
+                if a.kind == "off" or frame in a.flicker:
+                    return None
+                if a.kind == "hold":
+                    tx, ty = self._tremor[min(frame, len(self._tremor) - 1)]
+                    return a.x0 + tx, a.y0 + ty
+                u = _smoothstep((t - a.t0) / (a.t1 - a.t0))
+                return a.x0 + (a.x1 - a.x0) * u, a.y0 + (a.y1 - a.y0) * u
+        return None
+
+    def frame(self, i: int) -> np.ndarray:
+        sc = self.scene
+        t = i / sc.fps
+        g = round(self.gain(t), 2)
+        img = self._background_at(g).copy()
+        for p in sc.people:
+            _draw_person(img, p, t, sc.width, g)
+        pos, neg = self._noise[self._noise_pick[i]]
+        cv2.add(img, pos, dst=img)
+        cv2.subtract(img, neg, dst=img)
+        for k, L in enumerate(sc.lights):
+            if L.blink_period > 0 and ((t + L.phase) % L.blink_period) >= L.blink_period / 2:
+                continue
+            if L.vx == 0 and L.vy == 0:  # a fixed light: drawn once
+                if k not in self._light_cache:
+                    self._light_cache[k] = _glow_patch([(L.x, L.y)], L.radius, np.array(L.colour, np.float32), 2.5)
+                _composite(img, *self._light_cache[k])
+            else:
+                x, y = L.x + L.vx * t, L.y + L.vy * t
+                _add_glow(img, [(x, y)], L.radius, np.array(L.colour, np.float32), 2.5)
+        # pen: motion blur over the exposure time ending at t
+        te = sc.exposure_time / sc.fps
+        pts = []
+        for k in range(5):
+            tk = t - te * (1.0 - k / 4.0)
+            p = self.pen_position(tk, i)
+            if p is not None:
+                pts.append(p)
+        if self.pen_position(t, i) is not None and pts:
+            _add_glow(img, pts, sc.pen_radius, self._pen_colour, sc.pen_gain, sc.pen_halo)
+        return img
+
+    def _background_at(self, g: float) -> np.ndarray:
+        """The background under exposure gain g (a few gains cached: the
+        gain only changes during the 0.2 s of an exposure step)."""
+        bg = self._bg_cache.get(g)
+        if bg is None:
+            lut = np.clip(np.arange(256, dtype=np.float32) * g + 0.5, 0, 255).astype(np.uint8)
+            bg = cv2.LUT(self._bg, lut)
+            if len(self._bg_cache) >= 6:
+                self._bg_cache.pop(next(iter(self._bg_cache)))
+            self._bg_cache[g] = bg
+        return bg
+
+    def frames(self) -> Iterator[np.ndarray]:
+        for i in range(self.scene.frame_count):
+            yield self.frame(i)
+
+
+def _background(rng: np.random.Generator, w: int, h: int, defocus: float) -> np.ndarray:
+    base = float(rng.uniform(50, 110))
+    gx = np.linspace(0, float(rng.uniform(-30, 30)), w, dtype=np.float32)[None, :]
+    gy = np.linspace(0, float(rng.uniform(-25, 25)), h, dtype=np.float32)[:, None]
+    tint = rng.uniform(0.85, 1.1, 3).astype(np.float32)
+    img = (base + gx + gy)[:, :, None] * tint[None, None, :]
+    img = np.clip(img, 0, 255).astype(np.uint8)
+    for _ in range(int(rng.integers(4, 9))):  # furniture, posters, a window
+        x0, y0 = int(rng.integers(0, w)), int(rng.integers(0, h))
+        x1 = x0 + int(rng.integers(w // 20, w // 3))
+        y1 = y0 + int(rng.integers(h // 20, h // 2))
+        col = tuple(int(v) for v in rng.integers(20, 150, 3))
+        cv2.rectangle(img, (x0, y0), (x1, y1), col, -1)
+    if defocus > 0:
+        img = cv2.GaussianBlur(img, (0, 0), defocus)
+    return img
+
+
+def _draw_person(img: np.ndarray, p: Person, t: float, width: int, gain: float = 1.0) -> None:
+    if t < p.t0:
+        return
+    x = (-0.2 * width if p.speed > 0 else 1.2 * width) + p.speed * (t - p.t0)
+    hgt = p.height
+    body_h, body_w = 0.55 * hgt, 0.22 * hgt
+    cy = p.y_feet - 0.45 * hgt
+    col = tuple(min(255, int(p.shade * k * gain)) for k in (1.0, 1.05, 1.1))
+    cv2.ellipse(img, (int(x), int(cy)), (int(body_w / 2), int(body_h / 2)), 0, 0, 360, col, -1)
+    cv2.circle(img, (int(x), int(cy - body_h / 2 - 0.08 * hgt)), int(0.08 * hgt), col, -1)
+    # swinging arm
+    ax = x + 0.2 * hgt * math.sin(6.0 * t)
+    cv2.line(img, (int(x), int(cy - 0.15 * hgt)), (int(ax), int(cy + 0.1 * hgt)), col, max(2, int(0.04 * hgt)))
+
+
+def _glow_patch(pts: list[tuple[float, float]], radius: float, colour: np.ndarray,
+                gain: float, halo_gain: float = 1.1) -> tuple[np.ndarray, int, int]:
+    """An over-exposed light (white core, coloured halo) swept along pts, as
+    a uint8 patch and the image position of its top-left corner."""
+    halo = 2.5 * radius
+    xs = [p[0] for p in pts]
+    ys = [p[1] for p in pts]
+    m = int(math.ceil(halo * 2 + 2))
+    x0, x1 = int(min(xs)) - m, int(max(xs)) + m + 1
+    y0, y1 = int(min(ys)) - m, int(max(ys)) + m + 1
+    core = np.zeros((y1 - y0, x1 - x0), np.float32)
+    shift = 4
+    scale = 1 << shift
+    poly = [(int(round((px - x0) * scale)), int(round((py - y0) * scale))) for px, py in pts]
+    r = max(int(round(radius * scale)), 1)
+    for a, b in zip(poly, poly[1:] or poly):
+        cv2.line(core, a, b, 1.0, thickness=max(1, int(round(2 * radius))), lineType=cv2.LINE_AA, shift=shift)
+    for a in poly:
+        cv2.circle(core, a, r, 1.0, -1, lineType=cv2.LINE_AA, shift=shift)
+    # the halo: a wide blur (stack blur: cost independent of its size)
+    k = 2 * int(math.ceil(3.0 * max(radius, 0.8))) + 1
+    glow = cv2.stackBlur(core, (k, k))
+    glow = cv2.multiply(glow, 2.0)  # keep the halo bright where the blur spreads it
+    core = cv2.GaussianBlur(core, (0, 0), max(radius * 0.15, 0.5))
+    # white core (radiance gain x saturation) plus coloured halo
+    patch = core[:, :, None] * (gain * 255.0) + glow[:, :, None] * (halo_gain * colour[None, None, :])
+    return np.clip(patch, 0, 255).astype(np.uint8), x0, y0
+
+
+def _composite(img: np.ndarray, patch: np.ndarray, x0: int, y0: int) -> None:
+    h, w = img.shape[:2]
+    ph, pw = patch.shape[:2]
+    cx0, cy0, cx1, cy1 = max(x0, 0), max(y0, 0), min(x0 + pw, w), min(y0 + ph, h)
+    if cx0 >= cx1 or cy0 >= cy1:
+        return
+    roi = img[cy0:cy1, cx0:cx1]
+    cv2.add(roi, patch[cy0 - y0:cy1 - y0, cx0 - x0:cx1 - x0], dst=roi)
+
+
+def _add_glow(img: np.ndarray, pts: list[tuple[float, float]], radius: float, colour: np.ndarray, gain: float,
+              halo_gain: float = 1.1) -> None:
+    _composite(img, *_glow_patch(pts, radius, colour, gain, halo_gain))
+
+
+# ------------------------------------------------------------------ scripts
+def swipe_scene(seed: int, width: int = 640, height: int = 480, fps: float = 30.0,
+                duration: float = 5.0, **overrides) -> Scene:
+    """A clip with random swipes (both directions, various speeds, endings,
+    pen sizes and colours) amid random clutter."""
+    rng = np.random.default_rng(seed)
+    W, H = float(width), float(height)
+    res = width / 640.0
+    sc = Scene(width=width, height=height, fps=fps, duration=duration, seed=seed, kind="swipes")
+    sc.pen_radius = float(rng.uniform(3.0, 9.0)) * res
+    sc.pen_colour = str(rng.choice(list(PEN_COLOURS)))
+    sc.noise_sigma = float(rng.uniform(1.0, 6.0))
+    sc.defocus = float(rng.choice([0.0, 0.0, 1.0, 2.0])) * res
+    sc.exposure_changes = bool(rng.random() < 0.5)
+    _clutter(sc, rng, people=rng.random() < 0.5, lights=int(rng.integers(0, 3)))
+    t = float(rng.uniform(0.2, 0.6))
+    sc.actions.append(Action("off", 0.0, t))
+    misses = 0
+    while misses < 8:
+        direction = 1 if rng.random() < 0.5 else -1
+        dist = float(rng.uniform(0.3, 0.6)) * W
+        speed = float(rng.uniform(0.8, 3.0)) * W  # mean, pixels per second
+        dur = max(dist / speed, 0.15)  # a human swipe lasts at least ~0.15 s
+        hold = float(rng.uniform(0.1, 0.5))
+        ending = str(rng.choice(["off", "hold", "out", "return"], p=[0.35, 0.3, 0.15, 0.2]))
+        after = {"off": 0.0, "hold": float(rng.uniform(0.2, 0.4)), "out": 0.0, "return": 0.0}[ending]
+        if ending == "out":
+            x0 = float(rng.uniform(0.35, 0.6)) * W if direction > 0 else float(rng.uniform(0.4, 0.65)) * W
+            x1 = W + 3 * sc.pen_radius + 0.1 * W if direction > 0 else -3 * sc.pen_radius - 0.1 * W
+            dist = abs(x1 - x0)
+            dur = max(dist / speed, 0.15)
+        else:
+            margin = 0.08 * W
+            x0 = float(rng.uniform(margin, W - margin - dist))
+            if direction < 0:
+                x0 = W - x0
+            x1 = x0 + direction * dist
+        y0 = float(rng.uniform(0.2, 0.8)) * H
+        y1 = y0 + float(rng.uniform(-0.12, 0.12)) * dist
+        ret_dur = dist / (float(rng.uniform(0.1, 0.18)) * W) if ending == "return" else 0.0
+        need = hold + dur + after + ret_dur + 0.45
+        if t + need > duration:
+            misses += 1  # does not fit in what is left: draw a shorter one
+            continue
+        sc.actions.append(Action("hold", t, t + hold, x0, y0))
+        t += hold
+        flicker: tuple[int, ...] = ()
+        if rng.random() < 0.3 and dur * fps >= 8:  # a dropout of 1-2 frames in a stroke of 8 or more
+            f0 = int(math.ceil((t + dur * float(rng.uniform(0.3, 0.6))) * fps))
+            flicker = tuple(range(f0, f0 + int(rng.integers(1, 3))))
+        sc.actions.append(Action("swipe", t, t + dur, x0, y0, x1, y1, flicker))
+        t += dur
+        if ending == "hold":
+            sc.actions.append(Action("hold", t, t + after, x1, y1))
+            t += after
+        elif ending == "return":
+            sc.actions.append(Action("move", t, t + ret_dur, x1, y1, x0, y0))
+            t += ret_dur
+        gap = float(rng.uniform(0.4, 0.8))
+        sc.actions.append(Action("off", t, t + gap))
+        t += gap
+    sc.actions.append(Action("off", t, duration + 1.0))
+    for k, v in overrides.items():
+        setattr(sc, k, v)
+    return sc
+
+
+NO_SWIPE_KINDS = ("people", "lights", "still", "vertical")
+
+
+def no_swipe_scene(kind: str, seed: int, width: int = 640, height: int = 480, fps: float = 30.0,
+                   duration: float = 10.0) -> Scene:
+    """A clip without any swipe: people walking, distractor lights with
+    exposure changes, the pen held still, or the pen moved vertically."""
+    if kind not in NO_SWIPE_KINDS:
+        raise ValueError(f"no-swipe kind must be one of {NO_SWIPE_KINDS}, got {kind!r}")
+    rng = np.random.default_rng(seed)
+    W, H = float(width), float(height)
+    res = width / 640.0
+    sc = Scene(width=width, height=height, fps=fps, duration=duration, seed=seed, kind=kind)
+    sc.pen_radius = float(rng.uniform(3.0, 9.0)) * res
+    sc.pen_colour = str(rng.choice(list(PEN_COLOURS)))
+    sc.noise_sigma = float(rng.uniform(1.0, 6.0))
+    sc.exposure_changes = kind in ("lights", "people") or bool(rng.random() < 0.3)
+    _clutter(sc, rng, people=kind == "people", lights=int(rng.integers(2, 5)) if kind == "lights" else int(rng.integers(0, 2)))
+    if kind == "people":
+        # several people, some fast (running)
+        t = 0.0
+        while t < duration:
+            sc.people.append(Person(t0=t, speed=float(rng.choice([-1, 1]) * rng.uniform(0.2, 1.0)) * W,
+                                    height=float(rng.uniform(0.6, 1.0)) * H, y_feet=float(rng.uniform(0.9, 1.1)) * H,
+                                    shade=int(rng.integers(30, 170))))
+            t += float(rng.uniform(0.8, 3.0))
+        sc.actions.append(Action("off", 0.0, duration + 1.0))
+    elif kind == "lights":
+        sc.actions.append(Action("off", 0.0, duration + 1.0))
+    elif kind == "still":
+        t = 0.0
+        while t < duration:
+            x, y = float(rng.uniform(0.1, 0.9)) * W, float(rng.uniform(0.15, 0.85)) * H
+            on = float(rng.uniform(1.0, 4.0))
+            sc.actions.append(Action("hold", t, t + on, x, y))
+            t += on
+            # a slow drift of the hand (well below a swipe)
+            drift = float(rng.uniform(0.5, 2.0))
+            dx = float(rng.uniform(-0.06, 0.06)) * W
+            sc.actions.append(Action("move", t, t + drift, x, y, x + dx, y + float(rng.uniform(-0.05, 0.05)) * H))
+            t += drift
+            off = float(rng.uniform(0.1, 1.0))
+            sc.actions.append(Action("off", t, t + off))
+            t += off
+    else:  # vertical
+        t = float(rng.uniform(0.1, 0.5))
+        sc.actions.append(Action("off", 0.0, t))
+        while t < duration:
+            x = float(rng.uniform(0.1, 0.9)) * W
+            dist = float(rng.uniform(0.3, 0.7)) * H
+            y0 = float(rng.uniform(0.05 * H, 0.95 * H - dist))
+            down = rng.random() < 0.5
+            ya, yb = (y0, y0 + dist) if down else (y0 + dist, y0)
+            speed = float(rng.uniform(0.3, 3.0)) * H
+            dur = dist / speed
+            xd = x + float(rng.uniform(-0.25, 0.25)) * dist  # a little sideways
+            sc.actions.append(Action("hold", t, t + 0.2, x, ya))
+            sc.actions.append(Action("move", t + 0.2, t + 0.2 + dur, x, ya, xd, yb))
+            t += 0.2 + dur
+            rest = float(rng.uniform(0.2, 0.8))
+            sc.actions.append(Action("off" if rng.random() < 0.5 else "hold", t, t + rest, xd, yb))
+            t += rest
+    return sc
+
+
+def _clutter(sc: Scene, rng: np.random.Generator, *, people: bool, lights: int) -> None:
+    W, H = float(sc.width), float(sc.height)
+    res = sc.width / 640.0
+    if people:
+        sc.people.append(Person(t0=float(rng.uniform(0, sc.duration * 0.5)),
+                                speed=float(rng.choice([-1, 1]) * rng.uniform(0.2, 0.8)) * W,
+                                height=float(rng.uniform(0.6, 1.0)) * H, y_feet=float(rng.uniform(0.9, 1.1)) * H,
+                                shade=int(rng.integers(30, 170))))
+    for _ in range(lights):
+        kind = str(rng.choice(["lamp", "led", "reflection"]))
+        colour = tuple(int(v) for v in rng.integers(150, 256, 3))
+        if kind == "lamp":
+            sc.lights.append(Light(float(rng.uniform(0, W)), float(rng.uniform(0, 0.3 * H)),
+                                   float(rng.uniform(8, 25)) * res, colour))
+        elif kind == "led":
+            sc.lights.append(Light(float(rng.uniform(0, W)), float(rng.uniform(0, H)),
+                                   float(rng.uniform(2, 5)) * res, colour,
+                                   blink_period=float(rng.uniform(0.3, 1.5)), phase=float(rng.uniform(0, 1))))
+        else:
+            sc.lights.append(Light(float(rng.uniform(0.1, 0.9) * W), float(rng.uniform(0.1, 0.9) * H),
+                                   float(rng.uniform(3, 8)) * res, colour,
+                                   vx=float(rng.uniform(-0.04, 0.04)) * W, vy=float(rng.uniform(-0.04, 0.04)) * H))
+
+
+def scripted_scene(directions: list[str], width: int = 640, height: int = 480, fps: float = 30.0,
+                   seed: int = 0, swipe_time: float = 0.3, gap: float = 1.0, lead: float = 1.0,
+                   tail: float = 1.0) -> Scene:
+    """A plain clip with the given swipes in order (for demos and the SIL):
+    each one a lit stroke over 45 % of the width in swipe_time s, separated
+    by gap s of dark pen."""
+    W, H = float(width), float(height)
+    sc = Scene(width=width, height=height, fps=fps, seed=seed, kind="scripted",
+               pen_radius=6.0 * width / 640.0, noise_sigma=2.0)
+    t = lead
+    sc.actions.append(Action("off", 0.0, t))
+    for d in directions:
+        if d not in ("right", "left"):
+            raise ValueError(f"swipe direction must be right or left, got {d!r}")
+        x0, x1 = (0.25 * W, 0.7 * W) if d == "right" else (0.75 * W, 0.3 * W)
+        sc.actions.append(Action("hold", t, t + 0.15, x0, 0.5 * H))
+        sc.actions.append(Action("swipe", t + 0.15, t + 0.15 + swipe_time, x0, 0.5 * H, x1, 0.5 * H))
+        t += 0.15 + swipe_time
+        sc.actions.append(Action("off", t, t + gap))
+        t += gap
+    sc.duration = t + tail
+    sc.actions.append(Action("off", t, sc.duration + 1.0))
+    return sc
+
+
+# ------------------------------------------------------------------ files
+FOURCC = "MJPG"  # written and read back by opencv-python-headless's FFmpeg
+
+
+def write_video(scene: Scene, path: str | Path, fourcc: str = FOURCC) -> Path:
+    path = Path(path)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), scene.fps, (scene.width, scene.height))
+    if not writer.isOpened():
+        raise OSError(f"cannot write video {path} with codec {fourcc}")
+    try:
+        for frame in Renderer(scene).frames():
+            writer.write(frame)
+    finally:
+        writer.release()
+    return path
+
+
+def truth_json(scene: Scene) -> dict:
+    return {
+        "width": scene.width, "height": scene.height, "fps": scene.fps,
+        "frames": scene.frame_count, "kind": scene.kind, "seed": scene.seed,
+        "swipes": [asdict(s) for s in scene.truth()],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .cli import ArgParser, UsageError, positive_float, setup_logging
+
+    ap = ArgParser(
+        prog="python -m swipenav_host.synth",
+        description="Write a synthetic light-pen video (MJPG .avi) and its ground-truth swipes (JSON).",
+    )
+    ap.add_argument("output", help="video file to write (.avi, MJPG)")
+    ap.add_argument("--truth", metavar="FILE", help="write the ground truth (swipes with first/last frame) to FILE as JSON")
+    ap.add_argument("--swipes", metavar="LIST",
+                    help="comma-separated swipes in order, e.g. right,right,left: a plain scripted clip; "
+                         "without it a random clip of --kind is drawn from --seed")
+    ap.add_argument("--kind", default="swipes", choices=("swipes",) + NO_SWIPE_KINDS,
+                    help="random clip kind: swipes (default) or a no-swipe kind")
+    ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    ap.add_argument("--width", type=int, default=640, help="frame width in pixels (default 640)")
+    ap.add_argument("--height", type=int, default=480, help="frame height in pixels (default 480)")
+    ap.add_argument("--fps", type=positive_float, default=30.0, help="frame rate (default 30)")
+    ap.add_argument("--duration", type=positive_float, default=6.0,
+                    help="seconds, random clips only (default 6)")
+    ap.add_argument("--swipe-time", type=positive_float, default=0.3, help="seconds per scripted swipe (default 0.3)")
+    ap.add_argument("--gap", type=positive_float, default=1.0, help="seconds between scripted swipes (default 1)")
+    ap.add_argument("--lead", type=float, default=1.0, help="seconds before the first scripted swipe (default 1)")
+    ap.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    try:
+        args = ap.parse_args(argv)
+        setup_logging(args.verbose)
+        if not (16 <= args.width <= 4096 and 16 <= args.height <= 4096):
+            raise UsageError(f"--width/--height {args.width}x{args.height}: expected 16..4096 pixels each")
+        if args.swipes:
+            dirs = [d.strip() for d in args.swipes.split(",") if d.strip()]
+            bad = [d for d in dirs if d not in ("right", "left")]
+            if bad:
+                raise UsageError(f"--swipes {args.swipes!r}: expected a comma-separated list of right/left")
+            scene = scripted_scene(dirs, args.width, args.height, args.fps, args.seed, args.swipe_time, args.gap,
+                                   max(args.lead, 0.0))
+        elif args.kind == "swipes":
+            scene = swipe_scene(args.seed, args.width, args.height, args.fps, args.duration)
+        else:
+            scene = no_swipe_scene(args.kind, args.seed, args.width, args.height, args.fps, args.duration)
+        try:
+            write_video(scene, args.output)
+        except OSError as exc:
+            raise UsageError(f"output {args.output}: {exc}") from None
+        if args.truth:
+            Path(args.truth).write_text(json.dumps(truth_json(scene), indent=1) + "\n")
+        log.info("wrote %s: %d frames, %d swipes", args.output, scene.frame_count, len(scene.truth()))
+        return 0
+    except UsageError as exc:
+        ap.fail(str(exc))
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
