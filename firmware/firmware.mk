@@ -70,3 +70,15 @@ test-c-unit: $(C_TEST_BIN) $(C_TEST_SAN_BIN)
 		echo "== $$t"; UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $$t; done
 
 TEST_C_TARGETS += test-c-unit
+
+# ---- static analysis of the portable core (cppcheck). Suppressed, with the
+# reason: shiftNegativeLHS / shiftTooManyBitsSigned flag >> of negative
+# values, which C99 makes implementation-defined and GCC defines as an
+# arithmetic shift; fx.h refuses to compile where that does not hold.
+CPPCHECK_FLAGS := --quiet --std=c99 --enable=warning,portability,performance --inline-suppr \
+	--error-exitcode=1 --suppress=shiftNegativeLHS --suppress=shiftTooManyBitsSigned
+.PHONY: lint-core
+lint-core:
+	@echo "== cppcheck firmware/core"
+	@cppcheck $(CPPCHECK_FLAGS) $(CORE_INC) $(CORE_DIR)/src
+TEST_EXTRA_TARGETS += lint-core

@@ -38,4 +38,12 @@ typedef int32_t fx_unit_t; /* Q2.30 */
 #define FX_TWO_PI ((fx_t)411775)
 #define FX_HALF_PI ((fx_t)102944)
 
+/* The core relies on >> of a negative signed value being an arithmetic
+ * (sign-extending) shift. C99 leaves it implementation-defined (6.5.7);
+ * GCC defines it as arithmetic for every target, and this check stops any
+ * other compiler that does not. */
+#if (-1 >> 1) != -1
+#error "swipenav core needs arithmetic right shift of negative integers"
+#endif
+
 #endif

@@ -498,7 +498,7 @@ bool planner_direction(const obstacle_table_t *table, fx_vec2_t goal, fx_t w_g,
                        fx_t w_o, fx_vec2_t pos, fx_unit_vec2_t *dir)
 {
     bf_term_t terms[PLANNER_MAX_OBSTACLES];
-    bf_term_t goal_term;
+    bf_term_t goal_term = {0, 0, 0};   /* set when have_goal; zeroed so no path reads garbage */
     unsigned nt = 0;
     int have_goal = 0;
     int emax = -100000;
