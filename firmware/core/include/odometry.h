@@ -6,12 +6,14 @@
  * Formats and error bounds are documented in odometry.c. Summary:
  *   theta_rad   within 1 LSB (1.5e-5 rad) of the exact heading
  *               2 pi r (sum dR - sum dL) / (cpr L) for the configured r, L,
- *               at any time (no accumulated rounding).
+ *               at any time (no accumulated rounding); no division per tick
+ *               (a per-geometry reciprocal, exact enough for 0.73 LSB).
  *   x_m, y_m    midpoint integration per 1 ms tick, accumulated in int64
  *               counts * 2^24 (x_acc, y_acc), converted at 37-bit precision.
  *   wheel speed boxcar over the last ODOMETRY_SPEED_WINDOW ticks: the mean
  *               speed of the last 8 ms, delay 4 ms, resolution
  *               2 pi 1000 / (cpr * 8) rad/s (0.0128 rad/s at 61440 counts).
+ *   v, omega    eqs. (1)-(2) from the two wheel speeds, within 1 LSB.
  */
 #ifndef SWIPENAV_ODOMETRY_H
 #define SWIPENAV_ODOMETRY_H
@@ -42,13 +44,18 @@ typedef struct {
     fx_t x0_m, y0_m, theta0_rad; /* pose at the last odometry_set_pose() */
     uint32_t hist_r[ODOMETRY_SPEED_WINDOW], hist_l[ODOMETRY_SPEED_WINDOW];
     uint8_t hist_idx;
+    fx_t sincos_theta;           /* angle of the cached sin/cos below */
+    fx_unit_t sincos_sin, sincos_cos; /* fx_sincos(sincos_theta), Q2.30 */
     /* constants derived from the params (recomputed when they change) */
     bool derived_valid;
     odometry_params_t derived_for;
-    int64_t turn_den;            /* cpr * L_fx: heading_num of one full turn */
+    int64_t turn_den;            /* cpr * L_fx: heading_num of one full turn, <= 2^42 */
+    uint64_t k_turn;             /* round(2 pi 2^61 / turn_den): heading_num -> Q16.16 * 2^29 */
     int64_t k_pos;               /* pi r / cpr * 2^56 (m per count-sum, see .c) */
     int64_t k_speed;             /* 2 pi 1000 / (cpr N) * 2^48 */
-    uint8_t frac_shift;          /* 62 - bit length of turn_den */
+    uint64_t speed_lim;          /* largest |count delta| with a one-multiply speed */
+    uint64_t k_omega;            /* r / L in Q32.32 (eq. 2 without a division) */
+    uint64_t omega_lim;          /* largest |wR - wL| with a one-multiply omega */
 } odometry_t;
 
 /* true when the params are inside the ranges odometry.c is proven for:

@@ -12,25 +12,38 @@
  *
  * Heading (exact): theta = theta0 + 2 pi r (sum dR - sum dL) / (cpr L).
  *   heading_num = ((sum dR - sum dL) * r_fx) mod turn_den,
- *   turn_den    = cpr * L_fx  (one full turn of the robot),
+ *   turn_den    = cpr * L_fx  (one full turn of the robot, <= 2^42),
  * both exact integers (r_fx, L_fx the Q16.16 config values). heading_num is
- * converted to radians afresh every tick, so rounding never accumulates:
- *   f     = round(heading_num * 2^s / turn_den), s = 62 - bitlen(turn_den) >= 20
- *   angle = round(f * 2 pi 2^16 / 2^s)            (2 pi in Q4.60)
- * error <= 2 pi 2^16 2^-(s+1) + 0.5 LSB + 2^-44 < 0.7 LSB (1.1e-5 rad) of the
- * exact heading for the configured r and L; tested in test_odometry.c.
+ * converted to radians afresh every tick it changes, so rounding never
+ * accumulates. The conversion needs no division: with the per-geometry
+ * reciprocal k_turn = round(2 pi 2^61 / turn_den) (unsigned, < 2^64),
+ *   angle = (heading_num * k_turn + 2^44) >> 45          [Q16.16 rad]
+ * heading_num * k_turn < 2 pi 2^61 + turn_den/2 < 2^63.7, so the product
+ * and the rounding constant fit uint64 (one 64x64 -> 64 multiply).
+ * Error: heading_num (< turn_den <= 2^42) times the k_turn rounding (<= 1/2)
+ * is < 2^41 = 2^-4 LSB after the shift, the 2 pi constant (Q4.60, +-1)
+ * < 2^-44 LSB, the final rounding 0.5 LSB: within 0.57 LSB of the exact
+ * heading, and within 0.73 LSB after subtracting FX_TWO_PI (= 2 pi + 0.16
+ * LSB) to wrap into (-pi, pi]; tested (<= 1 LSB) in test_odometry.c.
+ * A tick with dR == dL leaves heading_num, and so theta, unchanged.
  *
  * Position (midpoint rule): each tick the robot moves
  *   ds = (dR + dL) pi r / cpr  along theta_mid = theta_prev + dtheta/2,
  * which is the arc's chord direction (for the 1 ms arcs the chord/arc length
  * difference dtheta^2/24 is < 1e-6 relative at 5 rad/s and is ignored).
  *   x_acc += round((dR + dL) cos(theta_mid) 2^-6)   [counts * 2^24, int64]
- * (cos in Q2.30 from fx_sincos). |term| <= 2^32 * 2^24 = 2^56 per tick.
+ * (cos in Q2.30 from fx_sincos; sin/cos are reused while theta_mid stays
+ * the same, e.g. driving straight). |dR + dL| <= 2^32, so the product is
+ * < 2^62 and |term| <= 2^32 * 2^24 = 2^56 per tick.
  * odometry_params_valid() keeps cpr/r <= 2^25 per metre, so |x_acc| < 2^63
  * for any position inside the Q16.16 range (the accumulator saturates
- * beyond). Conversion: x_m = x0 + x_acc * k_pos / 2^64,
- *   k_pos = pi r / cpr * 2^56 (m per count-sum; 37 significant bits at the
- *   default 61440 counts, r = 0.05 m).
+ * beyond). Conversion: x_m = x0 + round(x_acc * k_pos / 2^64),
+ *   k_pos = pi r / cpr * 2^56 < 2^58 (m per count-sum; 37 significant bits
+ *   at the default 61440 counts, r = 0.05 m),
+ * the high half of a 64x64 -> 128 product from four 32x32 -> 64 multiplies
+ * (mul_q64_round), rounded half away from zero: bit-identical to
+ * odometry_mul_shr(x_acc, k_pos, 64). It is redone only in ticks that move
+ * x_acc, y_acc (dR + dL != 0); otherwise x_m, y_m stand.
  *
  * Wheel speed: counts per 1 ms tick are few (78 at the 8 rad/s cruise,
  * 0.1 rad/s per count), so the estimate is a boxcar (moving average) over
@@ -38,9 +51,23 @@
  *   speed = (count(k) - count(k - N)) 2 pi / (cpr N 1 ms)
  * i.e. the exact mean speed of the last 8 ms: resolution 0.0128 rad/s,
  * group delay N/2 = 4 ms, first zero of the response at 125 Hz. It is
- * computed as delta * k_speed / 2^32 with k_speed = 2 pi 1000 / (cpr N) 2^48.
- * The wheel PI (robot_config.h) has a 50 rad/s crossover, where 4 ms costs
+ * computed as round(delta * k_speed / 2^32) with
+ * k_speed = 2 pi 1000 / (cpr N) 2^48 (< 2^58): for |delta| <= speed_lim =
+ * floor((2^31 - 1) 2^32 / k_speed) the product is < 2^63 and the result
+ * fits Q16.16, so one 32x64 multiply does; a larger |delta| (beyond
+ * +-32767 rad/s) takes the 128-bit odometry_mul_shr and saturates. The
+ * wheel PI (robot_config.h) has a 50 rad/s crossover, where 4 ms costs
  * 11 degrees of phase.
+ *
+ * Eqs. (1)-(2) from the wheel speeds (Q16.16):
+ *   v     = round(r_fx (wR + wL) / 2^17)  (|r_fx (wR + wL)| <= 2^48, int64)
+ *   omega = round((wR - wL) k_omega / 2^32), k_omega = round(r_fx 2^32 / L_fx)
+ *           (r / L in Q32.32, <= 2^48): the reciprocal of L is taken once per
+ *           geometry, so no tick divides. Error: |wR - wL| <= 2^32 times the
+ *           k_omega rounding (<= 1/2) / 2^32 <= 0.5 LSB, plus 0.5 LSB
+ *           rounding: within 1 LSB of r (wR - wL) / L. Same split as the
+ *           speed: |wR - wL| <= omega_lim = floor((2^31 - 1) 2^32 / k_omega)
+ *           takes one 64x64 multiply, a larger one odometry_mul_shr.
  */
 #include "odometry.h"
 
@@ -134,23 +161,47 @@ static int64_t sat_add_acc(int64_t acc, int64_t term)
     return s;
 }
 
-/* Round-half-away division of a signed 64-bit value by 2^6 (Q2.30 -> Q24). */
-static int64_t shr6_round(int64_t v)
+/* round(v / 2^s), half away from zero, |v| < 2^63 - 2^(s-1), 1 <= s <= 62
+ * (no right shift of a negative value: implementation-defined in C99). */
+static int64_t shr_round(int64_t v, unsigned s)
 {
+    const uint64_t half = (uint64_t)1 << (s - 1u);
     if (v >= 0) {
-        return (v + 32) / 64;
+        return (int64_t)(((uint64_t)v + half) >> s);
     }
-    return -((-v + 32) / 64);
+    return -(int64_t)((mag64(v) + half) >> s);
 }
 
-static unsigned bitlen64(uint64_t v)
+/* round(a * b / 2^64), half away from zero, for |a| < 2^63 and b < 2^63:
+ * the high half of the 128-bit product of the magnitudes from four
+ * 32x32 -> 64 multiplies (UMULL on Cortex-M), plus bit 63 of the product
+ * as the rounding carry. Result < 2^62: no overflow. The same value as
+ * odometry_mul_shr(a, b, 64) in that range. */
+static int64_t mul_q64_round(int64_t a, uint64_t b)
 {
-    unsigned n = 0;
-    while (v != 0u) {
-        v >>= 1;
-        n++;
+    const uint64_t ua = mag64(a);
+    const uint32_t a0 = (uint32_t)ua, a1 = (uint32_t)(ua >> 32);
+    const uint32_t b0 = (uint32_t)b, b1 = (uint32_t)(b >> 32);
+    const uint64_t p00 = (uint64_t)a0 * b0, p01 = (uint64_t)a0 * b1;
+    const uint64_t p10 = (uint64_t)a1 * b0, p11 = (uint64_t)a1 * b1;
+    /* bits 32..95 of the product: < 3 * 2^32, no overflow */
+    const uint64_t mid = (p00 >> 32) + (uint32_t)p01 + (uint32_t)p10;
+    const uint64_t hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32) + (((uint32_t)mid) >> 31);
+    return a < 0 ? -(int64_t)hi : (int64_t)hi;
+}
+
+/* round(n * k / 2^32) saturated to Q16.16 for a count (or speed)
+ * difference n and a positive scale k (k_speed, k_omega). |n| <= lim
+ * (floor((2^31 - 1) 2^32 / k), from derive()) keeps |n| k + 2^31 < 2^63:
+ * one 64-bit multiply; beyond it the 128-bit path. */
+static fx_t scale_q32(int64_t n, uint64_t k, uint64_t lim)
+{
+    const uint64_t un = mag64(n);
+    if (un > lim) {
+        return sat_fx(odometry_mul_shr(n, (int64_t)k, 32u));
     }
-    return n;
+    const uint32_t q = (uint32_t)((un * k + 0x80000000u) >> 32); /* <= 2^31 - 1 */
+    return n < 0 ? -(fx_t)q : (fx_t)q;
 }
 
 bool odometry_params_valid(const odometry_params_t *params)
@@ -175,12 +226,12 @@ bool odometry_params_valid(const odometry_params_t *params)
     return true;
 }
 
-/* Heading of the current heading_num in Q16.16, wrapped to (-pi, pi]. */
+/* Heading of heading_num (in [0, turn_den)) in Q16.16, wrapped to
+ * (-pi, pi]: angle = round(num * k_turn / 2^45), see the top comment. */
 static fx_t heading_from_num(const odometry_t *odo, int64_t num)
 {
-    const unsigned s = odo->frac_shift;
-    const int64_t f = ((num << s) + odo->turn_den / 2) / odo->turn_den; /* [0, 2^s] */
-    int64_t a = (int64_t)odo->theta0_rad + odometry_mul_shr(f, TWO_PI_Q60, 60u + s - 16u);
+    const uint64_t f = ((uint64_t)num * odo->k_turn + ((uint64_t)1 << 44)) >> 45; /* [0, FX_TWO_PI] */
+    int64_t a = (int64_t)odo->theta0_rad + (int64_t)f;
     if (a > FX_PI) {
         a -= FX_TWO_PI;
     }
@@ -209,13 +260,20 @@ static void rebase(odometry_t *odo)
 static void derive(odometry_t *odo, const odometry_params_t *p)
 {
     const uint32_t cpr = p->counts_per_rev;
+    /* the ranges of odometry_params_valid(): turn_den = cpr L_fx <= 2^42 */
     odo->turn_den = (int64_t)cpr * p->wheel_base_m;
-    odo->frac_shift = (uint8_t)(62u - bitlen64((uint64_t)odo->turn_den));
+    /* 2 pi 2^61 = 2 * TWO_PI_Q60 < 2^64 (uint64) */
+    odo->k_turn = ((uint64_t)TWO_PI_Q60 * 2u + (uint64_t)odo->turn_den / 2u) / (uint64_t)odo->turn_den;
     /* pi r 2^56: r_fx * (2 pi 2^60) / 2^21 = r * pi * 2^56 */
     odo->k_pos = (odometry_mul_shr(p->wheel_radius_m, TWO_PI_Q60, 21u) + cpr / 2u) / cpr;
     /* 2 pi 1000 2^48 / (cpr N) = (2 pi 2^60) * 1000 / 2^12 / (cpr N) */
     odo->k_speed = (odometry_mul_shr(TWO_PI_Q60, 1000, 12u) + (cpr * ODOMETRY_SPEED_WINDOW) / 2u) /
                    ((int64_t)cpr * ODOMETRY_SPEED_WINDOW);
+    odo->speed_lim = ((uint64_t)INT32_MAX << 32) / (uint64_t)odo->k_speed;
+    /* r / L in Q32.32: r_fx 2^32 / L_fx <= 2^48, >= 2^12 */
+    odo->k_omega = (((uint64_t)(uint32_t)p->wheel_radius_m << 32) + (uint32_t)p->wheel_base_m / 2u) /
+                   (uint32_t)p->wheel_base_m;
+    odo->omega_lim = ((uint64_t)INT32_MAX << 32) / odo->k_omega;
     odo->derived_for = *p;
     odo->derived_valid = true;
 }
@@ -231,6 +289,8 @@ void odometry_init(odometry_t *odo, uint32_t count_r, uint32_t count_l)
         odo->hist_l[i] = count_l;
     }
     odo->turn_den = 1; /* until the first update derives the real constants */
+    odo->sincos_theta = 0; /* the sin/cos cache starts valid, for angle 0 */
+    fx_sincos(0, &odo->sincos_sin, &odo->sincos_cos);
 }
 
 void odometry_set_pose(odometry_t *odo, fx_t x_m, fx_t y_m, fx_t theta_rad)
@@ -250,7 +310,9 @@ void odometry_set_pose(odometry_t *odo, fx_t x_m, fx_t y_m, fx_t theta_rad)
 void odometry_update(odometry_t *odo, const odometry_params_t *params,
                      uint32_t count_r, uint32_t count_l)
 {
-    if (!odo->derived_valid || memcmp(&odo->derived_for, params, sizeof(*params)) != 0) {
+    if (!odo->derived_valid || odo->derived_for.wheel_radius_m != params->wheel_radius_m ||
+        odo->derived_for.wheel_base_m != params->wheel_base_m ||
+        odo->derived_for.counts_per_rev != params->counts_per_rev) {
         if (odo->derived_valid) {
             rebase(odo); /* geometry changed: keep the pose, restart the sums */
         }
@@ -262,38 +324,54 @@ void odometry_update(odometry_t *odo, const odometry_params_t *params,
     odo->last_r = count_r;
     odo->last_l = count_l;
 
-    /* --- heading, exact: |d_r - d_l| <= 2^32, * r_fx <= 2^16 -> < 2^49 */
+    /* --- heading, exact: |d_r - d_l| <= 2^32, * r_fx <= 2^16 -> < 2^49.
+     * Unchanged when d_r == d_l (the common straight-driving tick). */
     const fx_t theta_prev = odo->theta_rad;
     const int64_t dd = (int64_t)d_r - (int64_t)d_l;
-    odo->diff_counts += dd;
-    int64_t h = odo->heading_num + dd * odo->derived_for.wheel_radius_m;
-    if (h >= odo->turn_den || h < 0) {
-        h %= odo->turn_den;
-        if (h < 0) {
+    fx_t theta_mid = theta_prev;
+    if (dd != 0) {
+        odo->diff_counts += dd;
+        int64_t h = odo->heading_num + dd * odo->derived_for.wheel_radius_m;
+        /* one turn at most per tick in practice: a conditional add or
+         * subtract; the (rare) larger step takes the 64-bit remainder */
+        if (h >= odo->turn_den) {
+            h -= odo->turn_den;
+        } else if (h < 0) {
             h += odo->turn_den;
         }
-    }
-    odo->heading_num = h;
-    odo->theta_rad = heading_from_num(odo, h);
+        if (h >= odo->turn_den || h < 0) {
+            h %= odo->turn_den;
+            if (h < 0) {
+                h += odo->turn_den;
+            }
+        }
+        odo->heading_num = h;
+        odo->theta_rad = heading_from_num(odo, h);
 
-    /* --- position: midpoint heading. Difference of two wrapped angles is in
-     * (-2 pi, 2 pi); bring it to (-pi, pi] before halving. */
-    int64_t dth = (int64_t)odo->theta_rad - (int64_t)theta_prev;
-    if (dth > FX_PI) {
-        dth -= FX_TWO_PI;
-    } else if (dth <= -FX_PI) {
-        dth += FX_TWO_PI;
+        /* --- midpoint heading. Difference of two wrapped angles is in
+         * (-2 pi, 2 pi); bring it to (-pi, pi] before halving. */
+        int64_t dth = (int64_t)odo->theta_rad - (int64_t)theta_prev;
+        if (dth > FX_PI) {
+            dth -= FX_TWO_PI;
+        } else if (dth <= -FX_PI) {
+            dth += FX_TWO_PI;
+        }
+        theta_mid = fx_wrap_angle((fx_t)((int64_t)theta_prev + dth / 2));
     }
-    const fx_t theta_mid = fx_wrap_angle((fx_t)((int64_t)theta_prev + dth / 2));
+
+    /* --- position: only a tick with dR + dL != 0 moves x_acc, y_acc */
     const int64_t sum = (int64_t)d_r + (int64_t)d_l;
     if (sum != 0) {
-        fx_unit_t s_mid, c_mid;
-        fx_sincos(theta_mid, &s_mid, &c_mid);
-        odo->x_acc = sat_add_acc(odo->x_acc, shr6_round(sum * c_mid));
-        odo->y_acc = sat_add_acc(odo->y_acc, shr6_round(sum * s_mid));
+        if (theta_mid != odo->sincos_theta) {
+            fx_sincos(theta_mid, &odo->sincos_sin, &odo->sincos_cos);
+            odo->sincos_theta = theta_mid;
+        }
+        /* |sum| <= 2^32, |cos|, |sin| <= 2^30: products < 2^62 */
+        odo->x_acc = sat_add_acc(odo->x_acc, shr_round(sum * odo->sincos_cos, 6u));
+        odo->y_acc = sat_add_acc(odo->y_acc, shr_round(sum * odo->sincos_sin, 6u));
+        odo->x_m = sat_fx((int64_t)odo->x0_m + mul_q64_round(odo->x_acc, (uint64_t)odo->k_pos));
+        odo->y_m = sat_fx((int64_t)odo->y0_m + mul_q64_round(odo->y_acc, (uint64_t)odo->k_pos));
     }
-    odo->x_m = sat_fx((int64_t)odo->x0_m + odometry_mul_shr(odo->x_acc, odo->k_pos, 64u));
-    odo->y_m = sat_fx((int64_t)odo->y0_m + odometry_mul_shr(odo->y_acc, odo->k_pos, 64u));
 
     /* --- wheel speeds: boxcar over the last N ticks. hist[idx] holds the
      * count of N ticks ago. */
@@ -303,14 +381,14 @@ void odometry_update(odometry_t *odo, const odometry_params_t *params,
     odo->hist_r[idx] = count_r;
     odo->hist_l[idx] = count_l;
     odo->hist_idx = (uint8_t)((idx + 1u) & (ODOMETRY_SPEED_WINDOW - 1u));
-    odo->wheel_speed_r_radps = sat_fx(odometry_mul_shr(w_r, odo->k_speed, 32u));
-    odo->wheel_speed_l_radps = sat_fx(odometry_mul_shr(w_l, odo->k_speed, 32u));
+    odo->wheel_speed_r_radps = scale_q32(w_r, (uint64_t)odo->k_speed, odo->speed_lim);
+    odo->wheel_speed_l_radps = scale_q32(w_l, (uint64_t)odo->k_speed, odo->speed_lim);
 
     /* --- eqs. (1)-(2): v = r (wR + wL) / 2, omega = r (wR - wL) / L.
      * r_fx * (sum of two Q16.16) <= 2^16 * 2^32: Q32.32, fits int64. */
     const int64_t r_fx = odo->derived_for.wheel_radius_m;
     const int64_t ws = (int64_t)odo->wheel_speed_r_radps + odo->wheel_speed_l_radps;
     const int64_t wd = (int64_t)odo->wheel_speed_r_radps - odo->wheel_speed_l_radps;
-    odo->v_mps = sat_fx(odometry_mul_shr(r_fx, ws, 17u));
-    odo->omega_radps = sat_fx((r_fx * wd) / odo->derived_for.wheel_base_m);
+    odo->v_mps = sat_fx(shr_round(r_fx * ws, 17u));
+    odo->omega_radps = scale_q32(wd, odo->k_omega, odo->omega_lim);
 }

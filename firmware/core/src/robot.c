@@ -110,6 +110,13 @@ static bool config_valid(const robot_config_t *c)
     return true;
 }
 
+/* Initial "ticks since the last send" so that a frame with this period
+ * first goes out at tick first_ms (or at its period when that is shorter). */
+static uint16_t telemetry_phase(uint16_t period_ms, uint16_t first_ms)
+{
+    return period_ms > first_ms ? (uint16_t)(period_ms - first_ms) : 0u;
+}
+
 int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal)
 {
     uint32_t cr = 0, cl = 0;
@@ -132,13 +139,18 @@ int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal
     wheel_pi_reset(&robot->pi_l);
     robot->hal.encoder_read(robot->hal.ctx, &cr, &cl);
     odometry_init(&robot->odo, cr, cl);
-    /* Telemetry phases: with the default periods Pose goes out at 20, 40, ..
-     * ms, Velocity at 10, 30, .., Status at 5, 105, .., BusHealth at 15,
-     * 1015, ..: never more than two periodic frames in one tick (the bxCAN
-     * of the STM32 port has three TX mailboxes). */
-    robot->since_velocity = (uint16_t)(cfg->velocity_period_ms / 2u);
-    robot->since_status = cfg->status_period_ms > 5u ? (uint16_t)(cfg->status_period_ms - 5u) : 0u;
-    robot->since_bus_health = cfg->bus_health_period_ms > 15u ? (uint16_t)(cfg->bus_health_period_ms - 15u) : 0u;
+    /* Telemetry phases (the tick of a frame's first send; then every
+     * period): Pose at 20, 40, .. ms (stamp_ms a multiple of the period),
+     * Velocity at 13, 33, .., Status at 5, 105, .., BusHealth at 7, 1007,
+     * ... With the default periods no two periodic frames share a tick and
+     * the planner ticks (time_ms = 10, 20, .. with the divider 10) carry
+     * Pose only, so the packing cost of at most one frame adds to any tick
+     * (the bxCAN of the STM32 port has three TX mailboxes; an event Status
+     * may still join a periodic frame: two at most). */
+    robot->since_pose = telemetry_phase(cfg->pose_period_ms, cfg->pose_period_ms);
+    robot->since_velocity = telemetry_phase(cfg->velocity_period_ms, 13u);
+    robot->since_status = telemetry_phase(cfg->status_period_ms, 5u);
+    robot->since_bus_health = telemetry_phase(cfg->bus_health_period_ms, 7u);
     robot->hal.motor_set_voltage(robot->hal.ctx, 0, 0);
     return 0;
 }
@@ -219,13 +231,22 @@ static fx_t goal_distance(const robot_t *robot)
     return d > (uint32_t)INT32_MAX ? INT32_MAX : (fx_t)d;
 }
 
-/* wheel set point theta_dot = v / r [rad/s, Q16.16], saturated. */
+/* wheel set point theta_dot = v / r [rad/s, Q16.16], truncated toward zero
+ * and saturated. The quotient |v| 2^16 / r is exact long division in two
+ * 16-bit-shifted digits with the 32-bit hardware divide (no libgcc 64-bit
+ * division in the planner tick): 0 < r_fx <= 2^16 (config_valid ->
+ * odometry_params_valid) so the remainder is < 2^16 and (rem << 16) fits
+ * 32 bits; the quotient is < 2^48 before the saturation. */
 static fx_t wheel_rate(fx_t v_mps, fx_t r_m)
 {
-    const int64_t q = ((int64_t)v_mps * 65536) / r_m;
-    if (q > INT32_MAX) return INT32_MAX;
-    if (q < INT32_MIN) return INT32_MIN;
-    return (fx_t)q;
+    const uint32_t r = (uint32_t)r_m;
+    const uint32_t mag = v_mps < 0 ? (uint32_t)0 - (uint32_t)v_mps : (uint32_t)v_mps;
+    const uint32_t q_hi = mag / r, rem = mag % r;
+    const uint64_t q = ((uint64_t)q_hi << 16) + ((rem << 16) / r);
+    if (v_mps >= 0) {
+        return q > (uint64_t)INT32_MAX ? INT32_MAX : (fx_t)q;
+    }
+    return q > (uint64_t)INT32_MAX ? INT32_MIN : -(fx_t)q;
 }
 
 static void planner_step(robot_t *robot)

@@ -44,11 +44,16 @@ uint16_t robot_bus_id(const robot_t *robot, uint32_t command_id)
 
 void robot_send(robot_t *robot, uint32_t command_id, const uint8_t *data, uint8_t dlc)
 {
-    can_frame_t f;
-    memset(&f, 0, sizeof(f));
+    /* an initializer and a byte loop instead of memset/memcpy: the port is
+     * built freestanding, where those are library calls, and this runs in
+     * the 1 kHz tick. dlc is at most 8 (hal.h). */
+    can_frame_t f = { 0, 0, { 0 } };
+    uint8_t i;
     f.id = robot_bus_id(robot, command_id);
     f.dlc = dlc;
-    memcpy(f.data, data, dlc);
+    for (i = 0; i < dlc && i < 8u; i++) {
+        f.data[i] = data[i];
+    }
     if (!robot->hal.can_send(robot->hal.ctx, &f)) {
         robot->tx_dropped++;
     }
@@ -351,9 +356,10 @@ void robot_on_can_frame(robot_t *robot, const can_frame_t *frame)
 
 void robot_send_status(robot_t *robot)
 {
-    struct swipenav_can_status_t m;
+    /* zeroed by the initializer (what swipenav_can_status_init() does,
+     * without its memset call in the 1 kHz tick) */
+    struct swipenav_can_status_t m = { 0 };
     uint8_t buf[SWIPENAV_CAN_STATUS_LENGTH];
-    (void)swipenav_can_status_init(&m);
     m.state = (uint8_t)robot->state;
     m.follow_mode = (uint8_t)robot->follow_mode;
     m.heartbeat_ok = robot->heartbeat_ok ? 1u : 0u;
@@ -376,9 +382,10 @@ void robot_send_status(robot_t *robot)
 
 void robot_send_pose(robot_t *robot)
 {
-    struct swipenav_can_pose_t m;
+    /* zeroed by the initializer (what swipenav_can_pose_init() does,
+     * without its memset call in the 1 kHz tick) */
+    struct swipenav_can_pose_t m = { 0 };
     uint8_t buf[SWIPENAV_CAN_POSE_LENGTH];
-    (void)swipenav_can_pose_init(&m);
     m.x = sat16(robot_fx_to_raw(robot->odo.x_m, 1000));
     m.y = sat16(robot_fx_to_raw(robot->odo.y_m, 1000));
     m.theta = sat16(robot_fx_to_raw(robot->odo.theta_rad, 10000));
@@ -390,9 +397,10 @@ void robot_send_pose(robot_t *robot)
 
 void robot_send_velocity(robot_t *robot)
 {
-    struct swipenav_can_velocity_t m;
+    /* zeroed by the initializer (what swipenav_can_velocity_init() does,
+     * without its memset call in the 1 kHz tick) */
+    struct swipenav_can_velocity_t m = { 0 };
     uint8_t buf[SWIPENAV_CAN_VELOCITY_LENGTH];
-    (void)swipenav_can_velocity_init(&m);
     m.v = sat16(robot_fx_to_raw(robot->odo.v_mps, 1000));
     m.omega = sat16(robot_fx_to_raw(robot->odo.omega_radps, 1000));
     m.wheel_r = sat16(robot_fx_to_raw(robot->odo.wheel_speed_r_radps, 100));
@@ -404,9 +412,10 @@ void robot_send_velocity(robot_t *robot)
 
 void robot_send_bus_health(robot_t *robot)
 {
-    struct swipenav_can_bus_health_t m;
+    /* zeroed by the initializer (what swipenav_can_bus_health_init() does,
+     * without its memset call in the 1 kHz tick) */
+    struct swipenav_can_bus_health_t m = { 0 };
     uint8_t buf[SWIPENAV_CAN_BUS_HEALTH_LENGTH];
-    (void)swipenav_can_bus_health_init(&m);
     m.tx_error_count = robot->can_health.tx_error_count;
     m.rx_error_count = robot->can_health.rx_error_count;
     m.bus_off_count = robot->can_health.bus_off_count;

@@ -35,6 +35,9 @@
 #include <stdint.h>
 
 #define WHEEL_PI_TICKS_PER_S 1000
+#if WHEEL_PI_TICKS_PER_S != 1000
+#error "udiv_1000() below divides by 1000: change it with the tick rate"
+#endif
 
 /* Round-half-away-from-zero division of a Q32.32 value to Q16.16 (>> 16),
  * written without right-shifting a negative value (implementation-defined in
@@ -47,13 +50,31 @@ static fx_t q32_to_fx(int64_t x)
     return (fx_t) - (int64_t)((-x + (1 << 15)) >> 16);
 }
 
-/* Rounded division by the tick rate (dt = 1/1000 s). */
+/* floor(x / 1000) for any uint64 x without a 64-bit division (on
+ * Cortex-M4 a libgcc __aeabi_ldivmod call, about 80-120 instructions):
+ * long division in three digits of 32, 22 and 10 bits with the 32-bit
+ * hardware divide (UDIV). Each partial dividend fits 32 bits: (remainder
+ * < 1000 < 2^10) * 2^22 + 22 bits < 2^32, and 2^10 * 2^10 + 10 bits
+ * < 2^20; the quotient digits are < 2^23, < 2^22 and < 2^10. Exact. */
+static uint64_t udiv_1000(uint64_t x)
+{
+    const uint32_t hi = (uint32_t)(x >> 32), lo = (uint32_t)x;
+    const uint32_t q2 = hi / 1000u, r2 = hi % 1000u;
+    const uint32_t t1 = (r2 << 22) | (lo >> 10);
+    const uint32_t q1 = t1 / 1000u, r1 = t1 % 1000u;
+    const uint32_t t0 = (r1 << 10) | (lo & 0x3FFu);
+    const uint32_t q0 = t0 / 1000u;
+    return ((uint64_t)q2 << 32) + ((uint64_t)q1 << 10) + q0;
+}
+
+/* Rounded (half away from zero) division by the tick rate (dt = 1/1000 s),
+ * |x| <= 2^62 (K_i e, see above). */
 static int64_t div_ticks(int64_t x)
 {
     if (x >= 0) {
-        return (x + WHEEL_PI_TICKS_PER_S / 2) / WHEEL_PI_TICKS_PER_S;
+        return (int64_t)udiv_1000((uint64_t)x + WHEEL_PI_TICKS_PER_S / 2);
     }
-    return -((-x + WHEEL_PI_TICKS_PER_S / 2) / WHEEL_PI_TICKS_PER_S);
+    return -(int64_t)udiv_1000((uint64_t)0 - (uint64_t)x + WHEEL_PI_TICKS_PER_S / 2);
 }
 
 void wheel_pi_reset(wheel_pi_t *pi)
@@ -75,8 +96,10 @@ fx_t wheel_pi_step(wheel_pi_t *pi, const wheel_pi_params_t *params,
         e = -(int64_t)INT32_MAX;
     }
 
-    const int64_t u_p = (int64_t)params->kp_v_per_radps * e;              /* Q32.32 V */
-    int64_t i_new = pi->integral + div_ticks((int64_t)params->ki_v_per_rad * e);
+    /* e is clamped to int32: both products are 32x32 -> 64 (SMULL) */
+    const int32_t e32 = (int32_t)e;
+    const int64_t u_p = (int64_t)params->kp_v_per_radps * e32;            /* Q32.32 V */
+    int64_t i_new = pi->integral + div_ticks((int64_t)params->ki_v_per_rad * e32);
     if (i_new > u_max) {
         i_new = u_max;
     } else if (i_new < -u_max) {
