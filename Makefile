@@ -67,6 +67,10 @@ include firmware/firmware.mk
 # tools/*/*.mk.
 -include $(sort $(wildcard sim/*.mk host/*.mk firmware/port/*/port.mk tools/*/*.mk))
 
+# Rules name their outputs by absolute path ($(BUILD)/...); let the same
+# files be asked for relative to the top (make build/sim/swipenav-sil).
+build/%: $(BUILD)/% ;
+
 # ---------------------------------------------------------------- test
 test: setup
 	@$(MAKE) test-c
