@@ -124,7 +124,7 @@ def learn(frames: list[np.ndarray], *, min_pen_v: int = 150) -> Calibration:
     return Calibration(v_min, round(min_d, 4), round(max_d, 4), hue_min, hue_max, sat_min, pen, background, len(pen_v))
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> ArgParser:
     ap = ArgParser(
         prog="gesture-daemon calibrate",
         description=__doc__.split("\n\n", 1)[1] if __doc__ else None,
@@ -138,6 +138,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("-o", "--output", metavar="FILE", help="write the TOML config here (default: stdout)")
     ap.add_argument("--camera-retries", type=int, default=3, metavar="N", help="camera open attempts (default 3)")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = build_parser()
     args = ap.parse_args(argv)
     setup_logging(args.verbose)
     quiet_opencv(args.verbose)
