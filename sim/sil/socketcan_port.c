@@ -1,0 +1,291 @@
+/*
+ * socketcan_port.c - raw AF_CAN socket for the real-time SIL, see
+ * socketcan_port.h.
+ */
+#define _DEFAULT_SOURCE
+
+#include "socketcan_port.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <net/if.h>
+#include <stdio.h>
+#include <string.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <sys/uio.h>
+#include <unistd.h>
+
+#include <linux/can.h>
+#include <linux/can/error.h>
+#include <linux/can/raw.h>
+
+#ifndef SO_RXQ_OVFL
+#define SO_RXQ_OVFL 40
+#endif
+#ifndef CAN_ERR_CNT
+#define CAN_ERR_CNT 0x00000200U
+#endif
+
+static uint8_t sat_u8_add(uint8_t a, unsigned b)
+{
+    unsigned s = (unsigned)a + b;
+    return (uint8_t)(s > 255u ? 255u : s);
+}
+
+int scan_open(scan_port_t *port, const char *ifname, uint8_t node_id, char *err, size_t err_len)
+{
+    struct ifreq ifr;
+    struct sockaddr_can addr;
+    struct can_filter filter;
+    can_err_mask_t err_mask = CAN_ERR_MASK;
+    int one = 1;
+    int flags;
+
+    memset(port, 0, sizeof *port);
+    port->fd = -1;
+    if (ifname == NULL || ifname[0] == '\0' || strlen(ifname) >= SCAN_IFNAME_MAX) {
+        snprintf(err, err_len, "interface name must be 1..%u characters, got '%s'",
+                 SCAN_IFNAME_MAX - 1u, ifname == NULL ? "" : ifname);
+        return -1;
+    }
+    if (node_id > 63u) {
+        snprintf(err, err_len, "node id must be 0..63, got %u", (unsigned)node_id);
+        return -1;
+    }
+    memcpy(port->ifname, ifname, strlen(ifname) + 1u);
+    port->node_id = node_id;
+
+    port->fd = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    if (port->fd < 0) {
+        snprintf(err, err_len, "cannot open a CAN_RAW socket: %s%s", strerror(errno),
+                 errno == EAFNOSUPPORT ? " (this kernel has no SocketCAN: use tools/vcan-vm/run)"
+                                        : "");
+        return -1;
+    }
+    memset(&ifr, 0, sizeof ifr);
+    memcpy(ifr.ifr_name, ifname, strlen(ifname) + 1u);
+    if (ioctl(port->fd, SIOCGIFINDEX, &ifr) < 0) {
+        snprintf(err, err_len, "no CAN interface '%s': %s (create one: ip link add dev %s type vcan && ip link set up %s)",
+                 ifname, strerror(errno), ifname, ifname);
+        scan_close(port);
+        return -1;
+    }
+    port->ifindex = ifr.ifr_ifindex;
+
+    /* Only this node's 11-bit data frames: (node << 5) | 0..31. */
+    filter.can_id = (canid_t)node_id << 5;
+    filter.can_mask = 0x7E0u | CAN_EFF_FLAG | CAN_RTR_FLAG;
+    if (setsockopt(port->fd, SOL_CAN_RAW, CAN_RAW_FILTER, &filter, sizeof filter) < 0 ||
+        setsockopt(port->fd, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof err_mask) < 0) {
+        snprintf(err, err_len, "cannot set the CAN filters on '%s': %s", ifname, strerror(errno));
+        scan_close(port);
+        return -1;
+    }
+    /* Count what the kernel drops for us (not fatal where unsupported). */
+    (void)setsockopt(port->fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
+
+    flags = fcntl(port->fd, F_GETFL, 0);
+    if (flags < 0 || fcntl(port->fd, F_SETFL, flags | O_NONBLOCK) < 0) {
+        snprintf(err, err_len, "cannot make the CAN socket non-blocking: %s", strerror(errno));
+        scan_close(port);
+        return -1;
+    }
+    memset(&addr, 0, sizeof addr);
+    addr.can_family = AF_CAN;
+    addr.can_ifindex = port->ifindex;
+    if (bind(port->fd, (struct sockaddr *)&addr, sizeof addr) < 0) {
+        snprintf(err, err_len, "cannot bind to CAN interface '%s': %s", ifname, strerror(errno));
+        scan_close(port);
+        return -1;
+    }
+    return 0;
+}
+
+void scan_close(scan_port_t *port)
+{
+    if (port->fd >= 0) {
+        close(port->fd);
+        port->fd = -1;
+    }
+}
+
+void scan_apply_error_frame(can_health_t *health, uint32_t can_id, const uint8_t data[8])
+{
+    if ((can_id & CAN_ERR_BUSOFF) != 0u) {
+        if (!health->bus_off) {
+            health->bus_off_count = sat_u8_add(health->bus_off_count, 1u);
+        }
+        health->bus_off = true;
+    }
+    if ((can_id & CAN_ERR_RESTARTED) != 0u) {
+        health->bus_off = false;
+    }
+    if ((can_id & CAN_ERR_CRTL) != 0u) {
+        const uint8_t c = data[1];
+        if ((c & (CAN_ERR_CRTL_RX_WARNING | CAN_ERR_CRTL_TX_WARNING | CAN_ERR_CRTL_RX_PASSIVE |
+                  CAN_ERR_CRTL_TX_PASSIVE)) != 0u) {
+            health->error_passive_or_warning = true;
+        }
+        if ((c & CAN_ERR_CRTL_ACTIVE) != 0u) {
+            health->error_passive_or_warning = false;
+        }
+        if ((c & (CAN_ERR_CRTL_RX_OVERFLOW | CAN_ERR_CRTL_TX_OVERFLOW)) != 0u) {
+            health->rx_dropped = sat_u8_add(health->rx_dropped, 1u);
+        }
+    }
+    if ((can_id & CAN_ERR_CNT) != 0u) {
+        /* The controller's own counters (Linux >= 5.x drivers): data[6] TX,
+         * data[7] RX. */
+        health->tx_error_count = data[6];
+        health->rx_error_count = data[7];
+    }
+}
+
+int scan_poll(scan_port_t *port, unsigned budget, scan_rx_fn on_frame, void *ctx, char *err,
+              size_t err_len)
+{
+    int n = 0;
+    while ((unsigned)n < budget) {
+        struct can_frame cf;
+        struct iovec iov;
+        struct msghdr msg;
+        union {
+            char buf[CMSG_SPACE(sizeof(uint32_t))];
+            struct cmsghdr align;
+        } ctrl;
+        struct cmsghdr *cm;
+        ssize_t got;
+
+        iov.iov_base = &cf;
+        iov.iov_len = sizeof cf;
+        memset(&msg, 0, sizeof msg);
+        msg.msg_iov = &iov;
+        msg.msg_iovlen = 1;
+        msg.msg_control = ctrl.buf;
+        msg.msg_controllen = sizeof ctrl.buf;
+        got = recvmsg(port->fd, &msg, MSG_DONTWAIT);
+        if (got < 0) {
+            if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) {
+                break;
+            }
+            snprintf(err, err_len, "reading CAN interface '%s' failed: %s", port->ifname,
+                     strerror(errno));
+            return -1;
+        }
+        n++;
+        for (cm = CMSG_FIRSTHDR(&msg); cm != NULL; cm = CMSG_NXTHDR(&msg, cm)) {
+            if (cm->cmsg_level == SOL_SOCKET && cm->cmsg_type == SO_RXQ_OVFL) {
+                uint32_t dropped;
+                memcpy(&dropped, CMSG_DATA(cm), sizeof dropped);
+                if (dropped > port->stats.rx_kernel_dropped) {
+                    const uint64_t more = dropped - port->stats.rx_kernel_dropped;
+                    port->stats.rx_kernel_dropped = dropped;
+                    port->health.rx_dropped = sat_u8_add(port->health.rx_dropped,
+                                                         more > 255u ? 255u : (unsigned)more);
+                    port->health_changed = true;
+                }
+            }
+        }
+        if ((size_t)got != sizeof cf) {
+            port->stats.rx_ignored++;
+            continue;
+        }
+        if ((cf.can_id & CAN_ERR_FLAG) != 0u) {
+            can_health_t before = port->health;
+            port->stats.rx_error_frames++;
+            scan_apply_error_frame(&port->health, cf.can_id & CAN_ERR_MASK, cf.data);
+            if (memcmp(&before, &port->health, sizeof before) != 0) {
+                port->health_changed = true;
+            }
+            continue;
+        }
+        if ((cf.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG)) != 0u || cf.can_dlc > 8u ||
+            ((cf.can_id & CAN_SFF_MASK) >> 5) != port->node_id) {
+            port->stats.rx_ignored++; /* the filter should make this impossible */
+            continue;
+        }
+        {
+            can_frame_t f;
+            f.id = (uint16_t)(cf.can_id & CAN_SFF_MASK);
+            f.dlc = cf.can_dlc;
+            memset(f.data, 0, sizeof f.data);
+            memcpy(f.data, cf.data, cf.can_dlc);
+            port->stats.rx_frames++;
+            on_frame(ctx, &f);
+        }
+    }
+    return n;
+}
+
+/* 1 written, 0 socket full (retry later), -1 hard error. */
+static int write_frame(scan_port_t *port, const can_frame_t *f)
+{
+    struct can_frame cf;
+    ssize_t w;
+    memset(&cf, 0, sizeof cf);
+    cf.can_id = f->id & CAN_SFF_MASK;
+    cf.can_dlc = f->dlc > 8u ? 8u : f->dlc;
+    memcpy(cf.data, f->data, cf.can_dlc);
+    w = write(port->fd, &cf, sizeof cf);
+    if (w == (ssize_t)sizeof cf) {
+        port->stats.tx_frames++;
+        return 1;
+    }
+    if (w < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS || errno == EINTR)) {
+        return 0;
+    }
+    port->stats.tx_errors++;
+    port->last_tx_errno = w < 0 ? errno : EIO;
+    return -1;
+}
+
+void scan_flush(scan_port_t *port)
+{
+    while (port->txq_count > 0u) {
+        int r = write_frame(port, &port->txq[port->txq_head]);
+        if (r == 0) {
+            return;
+        }
+        if (r < 0) {
+            port->stats.tx_dropped++;
+        }
+        port->txq_head = (port->txq_head + 1u) % SCAN_TXQ_LEN;
+        port->txq_count--;
+    }
+}
+
+bool scan_send(scan_port_t *port, const can_frame_t *frame)
+{
+    int r;
+    scan_flush(port);
+    if (port->txq_count == 0u) {
+        r = write_frame(port, frame);
+        if (r == 1) {
+            return true;
+        }
+        if (r < 0) {
+            port->stats.tx_dropped++;
+            return false;
+        }
+    }
+    if (port->txq_count >= SCAN_TXQ_LEN) {
+        port->stats.tx_dropped++;
+        return false;
+    }
+    port->txq[(port->txq_head + port->txq_count) % SCAN_TXQ_LEN] = *frame;
+    port->txq_count++;
+    port->stats.tx_queued++;
+    if (port->txq_count > port->stats.tx_queue_max) {
+        port->stats.tx_queue_max = port->txq_count;
+    }
+    return true;
+}
+
+bool scan_take_health(scan_port_t *port, can_health_t *out)
+{
+    bool changed = port->health_changed;
+    *out = port->health;
+    port->health_changed = false;
+    return changed;
+}
