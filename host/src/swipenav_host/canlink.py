@@ -108,9 +108,18 @@ class CanLink:
         self._backoff = self.reconnect_initial
 
     # ------------------------------------------------------------------ bus
+    def receive_filters(self) -> list[dict[str, Any]]:
+        """The daemon reads only its node's Status and CommandReject: kernel
+        filters (SocketCAN) keep every other frame of a busy bus out of the
+        process; other interfaces filter in python-can."""
+        return [{"can_id": protocol.can_id(self.node, protocol.message(name).frame_id),
+                 "can_mask": 0x7FF, "extended": False} for name in ("Status", "CommandReject")]
+
     def _open(self) -> bool:
+        kwargs = dict(self.bus_kwargs)
+        kwargs.setdefault("can_filters", self.receive_filters())
         try:
-            bus = self._factory(**self.bus_kwargs)
+            bus = self._factory(**kwargs)
         except can.CanInterfaceNotImplementedError as exc:
             hint = ("" if "interface" in self.bus_kwargs else
                     " (no CAN interface configured: pass --interface/--channel, set CAN_INTERFACE/CAN_CHANNEL "

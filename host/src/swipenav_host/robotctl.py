@@ -22,7 +22,7 @@ import can
 
 from . import __version__, protocol
 from .cli import (CAN_HELP, ArgParser, UsageError, add_can_arguments, bus_kwargs, describe_bus,
-                  nonneg_float, positive_float, setup_logging)
+                  node_id, nonneg_float, positive_float, setup_logging)
 
 log = logging.getLogger("robotctl")
 
@@ -139,6 +139,18 @@ def build_parser() -> ArgParser:
                        description="Write the project's DBC with the bus ids of node --node, for "
                                    "`cantools decode` or `cantools monitor`.")
     p.add_argument("-o", "--output", metavar="FILE", help="output file (default: stdout)")
+
+    # --node is also accepted after the command (robotctl dbc --node 3):
+    # SUPPRESS keeps the top-level value unless it is given here.
+    def allow_node(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--node", type=node_id, default=argparse.SUPPRESS, metavar="N",
+                            help="robot node id 0..63 (same as before the command)")
+
+    for name, parser in sub.choices.items():
+        allow_node(parser)
+        if name == "obstacle":
+            for nested in osub.choices.values():
+                allow_node(nested)
     return ap
 
 

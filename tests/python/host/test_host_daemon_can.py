@@ -316,3 +316,37 @@ def test_camera_unplugged_mid_run_stops_heartbeats_then_recovers(channel, fake_r
     assert robot.heartbeat_lost  # the robot fell back on its timeout...
     w = [v for _, v in robot.weight_log]
     assert w[-1] == 1.4 and w.count(1.4) >= 2  # ...and got the daemon's w_o again after
+
+
+def test_link_receives_only_its_nodes_status_and_reject(channel):
+    """The daemon opens its bus with receive filters for its own node's Status
+    and CommandReject, so other nodes' and other messages' frames never reach
+    it (kernel filters on SocketCAN, python-can's own filtering elsewhere)."""
+    from swipenav_host import protocol
+    from swipenav_host.canlink import CanLink
+
+    opened: list[dict] = []
+
+    def factory(**kw):
+        opened.append(kw)
+        return can.Bus(**kw)
+
+    link = CanLink(2, {"interface": "virtual", "channel": channel}, bus_factory=factory)
+    link.poll()
+    link.close()
+    assert opened and opened[0]["can_filters"] == link.receive_filters()
+    # the same filters on a bus of our own (no notifier thread reading it)
+    probe = can.Bus(interface="virtual", channel=channel, can_filters=link.receive_filters())
+    sender = can.Bus(interface="virtual", channel=channel)
+    try:
+        sent = [(2, 0x11), (3, 0x10), (2, 0x12), (2, 0x10), (5, 0x13), (2, 0x13), (2, 0x01)]
+        for node, cmd in sent:
+            sender.send(can.Message(arbitration_id=protocol.can_id(node, cmd), is_extended_id=False,
+                                    data=bytes(protocol.load_database().get_message_by_frame_id(cmd).length)))
+        got = []
+        while (m := probe.recv(0.1)) is not None:
+            got.append(m.arbitration_id)
+        assert got == [protocol.can_id(2, 0x10), protocol.can_id(2, 0x13)]
+    finally:
+        sender.shutdown()
+        probe.shutdown()

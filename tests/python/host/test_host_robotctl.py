@@ -164,3 +164,20 @@ def test_missing_bus_is_a_clear_error_with_status_1(capsys):
     assert rc == 1
     err = capsys.readouterr().err
     assert "cannot open the bus" in err and "swipenav-none0" in err and "Traceback" not in err
+
+
+def test_node_option_after_the_command_equals_before_it(tmp_path, channel, watcher, dbc):
+    before, after = tmp_path / "before.dbc", tmp_path / "after.dbc"
+    assert robotctl.main(["--node", "3", "dbc", "-o", str(before)]) == 0
+    assert robotctl.main(["dbc", "--node", "3", "-o", str(after)]) == 0
+    assert before.read_text() == after.read_text()
+    rc, _ = ctl(["obstacle", "clear", "--node", "7"], channel)
+    assert rc == 0
+    one_frame(watcher, dbc, "ObstacleRemove", node=7)
+
+
+def test_node_option_after_the_command_is_validated(capsys):
+    with pytest.raises(SystemExit) as exc:
+        robotctl.main(["dbc", "--node", "64"])
+    assert exc.value.code == 2
+    assert "0..63" in capsys.readouterr().err
