@@ -21,7 +21,7 @@ SIM_HDR := $(wildcard sim/plant/*.h sim/sil/*.h) $(CORE_HDR)
 # Plant and file readers: need only hal.h's can_frame_t from the core.
 SIM_BASE_SRC := sim/plant/plant.c sim/sil/conf.c sim/sil/plant_file.c sim/sil/candump.c
 # The world: plant + robot_t of the real core.
-SIM_WORLD_SRC := sim/sil/sil_world.c sim/sil/sil_frames.c
+SIM_WORLD_SRC := sim/sil/sil_world.c sim/sil/sil_frames.c sim/sil/trace_csv.c
 SIM_BASE_OBJ := $(patsubst sim/%.c,$(SIM_OBJ_DIR)/%.o,$(SIM_BASE_SRC))
 SIM_BASE_SAN_OBJ := $(patsubst sim/%.c,$(SIM_SAN_OBJ_DIR)/%.o,$(SIM_BASE_SRC))
 SIM_WORLD_OBJ := $(patsubst sim/%.c,$(SIM_OBJ_DIR)/%.o,$(SIM_WORLD_SRC))

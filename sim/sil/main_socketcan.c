@@ -40,6 +40,7 @@
 #include "conf.h"
 #include "plant_file.h"
 #include "sil_world.h"
+#include "trace_csv.h"
 #include "socketcan_port.h"
 
 #define PROG "swipenav-sil-can"
@@ -94,9 +95,6 @@ static const char usage_text[] =
     "sim time 0: sim time = (wall - t0) x speed). Exit status: 0 done (duration,\n"
     "goal + settle, or SIGINT/SIGTERM), 1 CAN socket failure, 2 bad usage or input.\n";
 
-static const char trace_header[] =
-    "t_s,x_true_m,y_true_m,theta_true_rad,x_est_m,y_est_m,theta_est_rad,v_mps,omega_radps,"
-    "wheel_r_radps,wheel_l_radps,volts_r,volts_l,w_o,w_g,state\n";
 
 /* Trace rows are buffered; each flush is one write() of this size, short
  * enough not to hold up another robot at the same real-time priority. */
@@ -155,18 +153,6 @@ static int64_t mono_ns(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts_ns(&ts);
-}
-
-static int write_row(FILE *f, const sil_world_t *w)
-{
-    sil_trace_row_t r;
-    sil_world_trace(w, &r);
-    return fprintf(f, "%.3f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%d\n",
-                   r.t_s, r.x_true_m, r.y_true_m, r.theta_true_rad, r.x_est_m, r.y_est_m,
-                   r.theta_est_rad, r.v_mps, r.omega_radps, r.wheel_r_radps, r.wheel_l_radps,
-                   r.volts_r, r.volts_l, r.w_o, r.w_g, r.state) < 0
-               ? -1
-               : 0;
 }
 
 static const char *state_name(int s)
@@ -438,8 +424,8 @@ int main(int argc, char **argv)
     memset(&tm, 0, sizeof tm);
 
     if (trace != NULL) {
-        fputs(trace_header, trace);
-        rc = write_row(trace, &world);
+        sil_trace_write_header(trace);
+        rc = sil_trace_write_row(trace, &world);
     }
     px = world.plant.state.x_m;
     py = world.plant.state.y_m;
@@ -523,7 +509,7 @@ int main(int argc, char **argv)
                 if (end_tick < 0 || (int64_t)k + settle < end_tick) end_tick = (int64_t)k + settle;
             }
         }
-        if (trace != NULL && (k % trace_every == 0u)) rc = write_row(trace, &world);
+        if (trace != NULL && (k % trace_every == 0u)) rc = sil_trace_write_row(trace, &world);
 
         work = mono_ns() - now;
         if (work > tm.max_work_ns) tm.max_work_ns = work;
@@ -543,7 +529,7 @@ int main(int argc, char **argv)
     }
 
     if (trace != NULL) {
-        if (rc == 0 && tm.ticks % trace_every != 0u) rc = write_row(trace, &world);
+        if (rc == 0 && tm.ticks % trace_every != 0u) rc = sil_trace_write_row(trace, &world);
         if (fflush(trace) != 0 || ferror(trace) || rc != 0) {
             fprintf(stderr, PROG ": writing --trace '%s' failed\n", trace_path);
             rc = -1;
