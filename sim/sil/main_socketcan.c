@@ -91,8 +91,9 @@ static const char usage_text[] =
     "  --quiet            no start line and no periodic stats (the exit line stays)\n"
     "  --help             this text\n"
     "\n"
-    "Prints on stderr at start: node, interface, speed and t0 (CLOCK_REALTIME at\n"
-    "sim time 0: sim time = (wall - t0) x speed). Exit status: 0 done (duration,\n"
+    "Prints on stderr at start: node, interface and speed; at exit: the stats and\n"
+    "t0 (CLOCK_REALTIME at sim time 0: sim time = (wall - t0) x speed; also in\n"
+    "--stats). Exit status: 0 done (duration,\n"
     "goal + settle, or SIGINT/SIGTERM), 1 CAN socket failure, 2 bad usage or input.\n";
 
 
@@ -401,6 +402,29 @@ int main(int argc, char **argv)
     sigaction(SIGTERM, &sa, NULL);
     signal(SIGPIPE, SIG_IGN);
 
+    /* Period of one 1 ms tick in wall nanoseconds. */
+    period_ns = (int64_t)floor(1e6 / speed + 0.5);
+    deadline_ns = (int64_t)floor(deadline_us * 1e3 + 0.5);
+    if (duration_s > 0.0) end_tick = (int64_t)floor(duration_s * 1000.0 + 0.5);
+    memset(&tm, 0, sizeof tm);
+
+    if (trace != NULL) {
+        sil_trace_write_header(trace);
+        rc = sil_trace_write_row(trace, &world);
+    }
+    px = world.plant.state.x_m;
+    py = world.plant.state.y_m;
+
+    /* Everything that may block or take long (this line to stderr, the
+     * scheduler switch, mlockall) happens before sim time 0, and the process
+     * turns real-time only now: neither its own start-up nor a second robot
+     * starting beside it at the same priority can delay the first ticks.
+     * t0 is printed at exit and written to --stats. */
+    if (!quiet) {
+        fprintf(stderr, PROG ": node %u on %s, speed %gx (tick period %lld ns)%s, starting\n",
+                (unsigned)node_id, ifname, speed, (long long)period_ns,
+                rt_prio > 0u ? ", SCHED_FIFO" : "");
+    }
     if (rt_prio > 0u) {
         struct sched_param sp;
         memset(&sp, 0, sizeof sp);
@@ -417,19 +441,6 @@ int main(int argc, char **argv)
                 strerror(errno));
     }
 
-    /* Period of one 1 ms tick in wall nanoseconds. */
-    period_ns = (int64_t)floor(1e6 / speed + 0.5);
-    deadline_ns = (int64_t)floor(deadline_us * 1e3 + 0.5);
-    if (duration_s > 0.0) end_tick = (int64_t)floor(duration_s * 1000.0 + 0.5);
-    memset(&tm, 0, sizeof tm);
-
-    if (trace != NULL) {
-        sil_trace_write_header(trace);
-        rc = sil_trace_write_row(trace, &world);
-    }
-    px = world.plant.state.x_m;
-    py = world.plant.state.y_m;
-
     /* Sim time 0 = now; t0 is its CLOCK_REALTIME (the clock of candump's
      * time stamps), read right next to the monotonic start. */
     clock_gettime(CLOCK_REALTIME, &rt_now);
@@ -437,12 +448,6 @@ int main(int argc, char **argv)
     start_ns = ts_ns(&mono_now);
     t0_real = (double)rt_now.tv_sec + (double)rt_now.tv_nsec * 1e-9;
     next_stats_ns = start_ns + (int64_t)(stats_interval_s * 1e9);
-    if (!quiet) {
-        fprintf(stderr,
-                PROG ": node %u on %s, speed %gx (tick period %lld ns), t0 %.6f (CLOCK_REALTIME at sim time 0)%s\n",
-                (unsigned)node_id, ifname, speed, (long long)period_ns, t0_real,
-                rt_prio > 0u ? ", SCHED_FIFO" : "");
-    }
 
     while (!stop_requested && rc == 0) {
         const uint64_t k = tm.ticks + 1u;
@@ -545,9 +550,10 @@ int main(int argc, char **argv)
     {
         sil_trace_row_t r;
         sil_world_trace(&world, &r);
-        fprintf(stderr, PROG ": end (%s): state %s, true pose (%.4f, %.4f, %.4f), path %.4f m, w_o %.3f\n",
+        fprintf(stderr, PROG ": end (%s): state %s, true pose (%.4f, %.4f, %.4f), path %.4f m, w_o %.3f, "
+                "t0 %.6f (CLOCK_REALTIME at sim time 0)\n",
                 end_reason, state_name(r.state), r.x_true_m, r.y_true_m, r.theta_true_rad, path_m,
-                r.w_o);
+                r.w_o, t0_real);
     }
     scan_close(&port);
     return rc == 0 ? 0 : EXIT_RUNTIME;
