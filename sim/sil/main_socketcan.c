@@ -97,9 +97,14 @@ static const char usage_text[] =
     "goal + settle, or SIGINT/SIGTERM), 1 CAN socket failure, 2 bad usage or input.\n";
 
 
-/* Trace rows are buffered; each flush is one write() of this size, short
- * enough not to hold up another robot at the same real-time priority. */
-static char trace_buf[1u << 16];
+/* Trace rows stay in memory while the robot runs: a write() to the trace
+ * file inside the 1 ms loop (the old 64 KiB buffer's flush) cost up to
+ * 3.8 ms in the VM and missed deadlines. 16 MiB hold about 20 minutes of sim
+ * time at the default --trace-every 10; the buffer is touched before t0 so no
+ * page fault lands in the loop, and it is written out after the last tick,
+ * back at normal priority. A longer run flushes in the loop (and says so in
+ * its missed-deadline count). */
+static char trace_buf[1u << 24];
 static conf_t plant_conf;
 static conf_t scen_conf;
 static sil_world_t world;
@@ -386,6 +391,7 @@ int main(int argc, char **argv)
             fprintf(stderr, PROG ": cannot write --trace '%s': %s\n", trace_path, strerror(errno));
             return EXIT_USAGE;
         }
+        memset(trace_buf, 0, sizeof trace_buf); /* fault the pages in now, not in the loop */
         setvbuf(trace, trace_buf, _IOFBF, sizeof trace_buf);
     }
     if (scan_open(&port, ifname, node_id, err, sizeof err) != 0) {
