@@ -100,10 +100,12 @@ static const char usage_text[] =
 /* Trace rows stay in memory while the robot runs: a write() to the trace
  * file inside the 1 ms loop (the old 64 KiB buffer's flush) cost up to
  * 3.8 ms in the VM and missed deadlines. 16 MiB hold about 20 minutes of sim
- * time at the default --trace-every 10; the buffer is touched before t0 so no
- * page fault lands in the loop, and it is written out after the last tick,
- * back at normal priority. A longer run flushes in the loop (and says so in
- * its missed-deadline count). */
+ * time at the default --trace-every 10, and are written out after the last
+ * tick, back at normal priority. The buffer is deliberately not pre-faulted:
+ * a page fault every ~30 rows costs microseconds, while tearing down 16 MiB
+ * of touched pages at exit stalled a second robot's loop for 2.7 ms in the
+ * VM. A longer run flushes in the loop (and its missed-deadline count says
+ * so if that hurts). */
 static char trace_buf[1u << 24];
 static conf_t plant_conf;
 static conf_t scen_conf;
@@ -391,7 +393,6 @@ int main(int argc, char **argv)
             fprintf(stderr, PROG ": cannot write --trace '%s': %s\n", trace_path, strerror(errno));
             return EXIT_USAGE;
         }
-        memset(trace_buf, 0, sizeof trace_buf); /* fault the pages in now, not in the loop */
         setvbuf(trace, trace_buf, _IOFBF, sizeof trace_buf);
     }
     if (scan_open(&port, ifname, node_id, err, sizeof err) != 0) {

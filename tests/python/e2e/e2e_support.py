@@ -227,6 +227,10 @@ class Sil:
             raise AssertionError(f"SIL node {self.node} did not stop on SIGTERM within {timeout} s")
         return self.stats()
 
+    def request_stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+
     def wait(self, timeout: float) -> dict[str, Any]:
         self.proc.wait(timeout)
         return self.stats()
@@ -310,3 +314,14 @@ def tool(name: str) -> str:
     """A console script of the project's virtualenv (or of PATH)."""
     p = VENV_BIN / name
     return str(p) if p.exists() else name
+
+
+def stop_all(robots: Sequence[Sil], timeout: float = 30.0) -> list[dict[str, Any]]:
+    """SIGTERM every robot at once, then wait for each. Stopping them one by
+    one let the first robot's exit (freeing its memory, at normal priority
+    but partly in non-preemptible kernel code on the VM's single CPU) delay a
+    still-running robot's last ticks by milliseconds."""
+    for r in robots:
+        r.request_stop()
+    return [r.stop(timeout) for r in robots]
+

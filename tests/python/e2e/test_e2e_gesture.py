@@ -31,7 +31,7 @@ import pytest
 
 from swipenav_host import protocol, synth
 
-from e2e_support import (IFACE, cmd_id, cpu_seconds, mark, Recorder, Sil, SilFactory, node_filters, path_length, robot_config_number,
+from e2e_support import (IFACE, stop_all, cmd_id, cpu_seconds, mark, Recorder, Sil, SilFactory, node_filters, path_length, robot_config_number,
                       tool, wait_alive)
 
 NODE_SWIPE = 1
@@ -135,7 +135,7 @@ def gesture_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
                      lambda: (rec.latest(NODE_SWIPE, "Status", since=t_kill) or {}).get("fault_heartbeat_lost") == 1,
                      timeout=10 + 4 * timeout_s / SPEED)
         mark("gesture: heartbeat loss seen")
-        stats = [r.stop() for r in robots]
+        stats = stop_all(robots)
         reader.join(5)
         yield GestureRun(events, rec, {r.node: r.stderr() for r in robots}, stats[0], stats[1], robots[0].trace(), robots[1].trace(), t_kill,
                          len(scene.truth()))

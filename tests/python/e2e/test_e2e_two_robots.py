@@ -11,7 +11,7 @@ from typing import Any
 
 from swipenav_host import robotctl
 
-from e2e_support import IFACE, Recorder, SilFactory, node_filters, wait_alive
+from e2e_support import IFACE, Recorder, SilFactory, node_filters, stop_all, wait_alive
 
 A, B = 3, 4
 SPEED = 2.0
@@ -36,7 +36,7 @@ def test_e2e_two_robots_on_one_bus_obey_only_their_own_frames(sils: SilFactory, 
                           "start", "--mode", "practical"], stdout=io.StringIO()) == 0
     rec.wait_for("robot A at its goal", lambda: (rec.latest(A, "Status") or {}).get("state") == 2, timeout=120)
     time.sleep(0.2)
-    sa, sb = ra.stop(), rb.stop()
+    sa, sb = stop_all([ra, rb])
     ta, tb = ra.trace(), rb.trace()
 
     a, b = rec.latest(A, "Status"), rec.latest(B, "Status")
