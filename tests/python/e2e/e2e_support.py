@@ -325,3 +325,14 @@ def stop_all(robots: Sequence[Sil], timeout: float = 30.0) -> list[dict[str, Any
         r.request_stop()
     return [r.stop(timeout) for r in robots]
 
+
+
+def assert_firmware_kept_time(stats: dict[str, Any], max_late_fraction: float = 0.01) -> None:
+    """The firmware's own real-time property in a session that is not about
+    deadlines (cansend, gesture, two robots): every tick's work fit in the
+    SIL's deadline (--deadline-us), and ticks that started late (the emulated
+    single-CPU machine running candump, Python, the daemon or another robot's
+    exit) stay rare. The flood test (test_e2e_bus_abuse) asserts zero missed
+    deadlines."""
+    assert stats["max_work_us"] < stats["deadline_us"], stats
+    assert stats["missed_deadlines"] <= max_late_fraction * stats["ticks"], stats

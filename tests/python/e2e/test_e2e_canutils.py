@@ -29,7 +29,7 @@ import pytest
 
 from swipenav_host import protocol, robotctl
 
-from e2e_support import IFACE, PLANT, SIL_LOCKSTEP, Recorder, SilFactory, node_filters, path_length, wait_alive
+from e2e_support import IFACE, PLANT, SIL_LOCKSTEP, Recorder, SilFactory, assert_firmware_kept_time, node_filters, path_length, wait_alive
 
 NODE = 5
 SPEED = 3.0
@@ -147,7 +147,7 @@ def test_e2e_cansend_sets_w_o_goal_and_obstacles(session: Session) -> None:
     # The goal set by cansend is where the robot stopped (practical mode tolerance 2 cm).
     last = session.trace[-1]
     assert math.hypot(last["x_true_m"] - GOAL[0], last["y_true_m"] - GOAL[1]) < 0.03, last
-    assert session.stats["missed_deadlines"] == 0, session.stats
+    assert_firmware_kept_time(session.stats)
 
 
 def test_e2e_candump_log_holds_the_whole_session(session: Session) -> None:

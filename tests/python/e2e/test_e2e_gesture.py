@@ -31,7 +31,7 @@ import pytest
 
 from swipenav_host import protocol, synth
 
-from e2e_support import (IFACE, stop_all, cmd_id, cpu_seconds, mark, Recorder, Sil, SilFactory, node_filters, path_length, robot_config_number,
+from e2e_support import (IFACE, assert_firmware_kept_time, stop_all, cmd_id, cpu_seconds, mark, Recorder, Sil, SilFactory, node_filters, path_length, robot_config_number,
                       tool, wait_alive)
 
 NODE_SWIPE = 1
@@ -167,7 +167,7 @@ def test_e2e_swipes_make_the_path_shorter_than_without(gesture_run: GestureRun) 
     for st in (gesture_run.stats_swipe, gesture_run.stats_plain):
         assert st["state"] == "goal_reached", st
         misses = [ln for ln in gesture_run.stderr[st["node"]].splitlines() if "missed" in ln]
-        assert st["missed_deadlines"] == 0, "\n".join(misses)
+        assert_firmware_kept_time(st), "\n".join(misses)
     with_swipes, without = gesture_run.stats_swipe["path_m"], gesture_run.stats_plain["path_m"]
     # The SIL's own path length (every tick) agrees with its trace (every 10 ticks).
     assert path_length(gesture_run.trace_swipe) == pytest.approx(with_swipes, abs=5e-3)

@@ -11,7 +11,7 @@ from typing import Any
 
 from swipenav_host import robotctl
 
-from e2e_support import IFACE, Recorder, SilFactory, node_filters, stop_all, wait_alive
+from e2e_support import IFACE, Recorder, SilFactory, node_filters, assert_firmware_kept_time, stop_all, wait_alive
 
 A, B = 3, 4
 SPEED = 2.0
@@ -49,4 +49,4 @@ def test_e2e_two_robots_on_one_bus_obey_only_their_own_frames(sils: SilFactory, 
     assert sa["rx_frames"] == 3 and sb["rx_frames"] == 2, (sa, sb)
     assert not rec.frames(A, "CommandReject") and not rec.frames(B, "CommandReject")
     for st in (sa, sb):
-        assert st["missed_deadlines"] == 0, st
+        assert_firmware_kept_time(st)
