@@ -83,18 +83,6 @@ static bool on_tx(void *ctx, int64_t t_ns, const can_frame_t *frame)
     return true;
 }
 
-static const char *state_name(int s)
-{
-    switch (s) {
-    case ROBOT_STATE_IDLE: return "idle";
-    case ROBOT_STATE_RUNNING: return "running";
-    case ROBOT_STATE_GOAL_REACHED: return "goal_reached";
-    case ROBOT_STATE_STOPPED: return "stopped";
-    case ROBOT_STATE_FAULT: return "fault";
-    default: return "?";
-    }
-}
-
 static double now_s(void)
 {
     struct timespec ts;
@@ -306,7 +294,7 @@ int main(int argc, char **argv)
         sil_world_trace(&world, &r);
         printf(PROG ": %.3f s simulated in %.1f ms (%.0fx real time, trace and log included)\n",
                (double)ran * 1e-3, wall * 1e3, wall > 0.0 ? (double)ran * 1e-3 / wall : 0.0);
-        printf("  state %s", state_name(r.state));
+        printf("  state %s", sil_state_name(r.state));
         if (goal_seen) {
             printf(" (goal_reached at %.3f s)", (double)goal_tick * 1e-3);
         }

@@ -163,18 +163,6 @@ static int64_t mono_ns(void)
     return ts_ns(&ts);
 }
 
-static const char *state_name(int s)
-{
-    switch (s) {
-    case ROBOT_STATE_IDLE: return "idle";
-    case ROBOT_STATE_RUNNING: return "running";
-    case ROBOT_STATE_GOAL_REACHED: return "goal_reached";
-    case ROBOT_STATE_STOPPED: return "stopped";
-    case ROBOT_STATE_FAULT: return "fault";
-    default: return "?";
-    }
-}
-
 static void stats_line(const char *tag, const timing_t *tm, double wall_s)
 {
     const scan_stats_t *s = &port.stats;
@@ -237,7 +225,7 @@ static int write_stats(const char *path, const timing_t *tm, double wall_s, doub
             (unsigned long long)s->tx_dropped, (unsigned long long)s->tx_errors);
     fprintf(f, "  \"robot_frames_sent\": %llu, \"robot_frames_received\": %llu,\n",
             (unsigned long long)world.tx_frames, (unsigned long long)world.rx_frames);
-    fprintf(f, "  \"state\": \"%s\", \"path_m\": %.6f, \"goal_reached_s\": ", state_name(r.state),
+    fprintf(f, "  \"state\": \"%s\", \"path_m\": %.6f, \"goal_reached_s\": ", sil_state_name(r.state),
             path_m);
     if (goal_seen) {
         fprintf(f, "%.3f,\n", (double)goal_tick * 1e-3);
@@ -559,7 +547,7 @@ int main(int argc, char **argv)
         sil_world_trace(&world, &r);
         fprintf(stderr, PROG ": end (%s): state %s, true pose (%.4f, %.4f, %.4f), path %.4f m, w_o %.3f, "
                 "t0 %.6f (CLOCK_REALTIME at sim time 0)\n",
-                end_reason, state_name(r.state), r.x_true_m, r.y_true_m, r.theta_true_rad, path_m,
+                end_reason, sil_state_name(r.state), r.x_true_m, r.y_true_m, r.theta_true_rad, path_m,
                 r.w_o, t0_real);
     }
     scan_close(&port);

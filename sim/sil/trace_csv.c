@@ -127,3 +127,15 @@ int sil_trace_write_row(FILE *f, const sil_world_t *w)
     *p++ = '\n';
     return fwrite(line, 1, (size_t)(p - line), f) == (size_t)(p - line) ? 0 : -1;
 }
+
+const char *sil_state_name(int state)
+{
+    switch (state) {
+    case ROBOT_STATE_IDLE: return "idle";
+    case ROBOT_STATE_RUNNING: return "running";
+    case ROBOT_STATE_GOAL_REACHED: return "goal_reached";
+    case ROBOT_STATE_STOPPED: return "stopped";
+    case ROBOT_STATE_FAULT: return "fault";
+    default: return "?";
+    }
+}

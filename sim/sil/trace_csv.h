@@ -16,4 +16,7 @@ extern const char sil_trace_header[];
 int sil_trace_write_header(FILE *f);
 int sil_trace_write_row(FILE *f, const sil_world_t *w);
 
+/* The robot state (the trace's state column) as a word, for summaries. */
+const char *sil_state_name(int state);
+
 #endif

@@ -19,18 +19,8 @@
 #define RAW (1.0L / 65536.0L)
 #define PI_L 3.141592653589793238462643383279502884L
 
-static uint64_t rng_state = 0xD1B54A32D192ED03u;
-static uint64_t rnd64(void)
-{
-    rng_state ^= rng_state >> 12;
-    rng_state ^= rng_state << 25;
-    rng_state ^= rng_state >> 27;
-    return rng_state * 2685821657736338717u;
-}
-static long double uniform(long double lo, long double hi)
-{
-    return lo + (hi - lo) * (long double)(rnd64() >> 11) / 9007199254740992.0L;
-}
+#define TEST_RNG_SEED 0xD1B54A32D192ED03u
+#include "test_rng.h"
 static fx_t to_fx(long double v)
 {
     return (fx_t)lrintl(v * 65536.0L);

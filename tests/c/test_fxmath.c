@@ -21,15 +21,8 @@
 #define LSB16 (1.0L / 65536.0L)
 #define LSB30 (1.0L / 1073741824.0L)
 
-/* xorshift64*: deterministic pseudo-random inputs. */
-static uint64_t rng_state = 0x9E3779B97F4A7C15u;
-static uint64_t rnd64(void)
-{
-    rng_state ^= rng_state >> 12;
-    rng_state ^= rng_state << 25;
-    rng_state ^= rng_state >> 27;
-    return rng_state * 2685821657736338717u;
-}
+#define TEST_RNG_SEED 0x9E3779B97F4A7C15u
+#include "test_rng.h"
 static int32_t rnd_i32(void)
 {
     return (int32_t)(uint32_t)(rnd64() >> 32);

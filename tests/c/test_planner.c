@@ -28,19 +28,8 @@
 #define ERR_FLOOR 1e-8L
 #define KAPPA_FOR_1E3 4e4L
 
-static uint64_t rng_state = 0x2545F4914F6CDD1Du;
-static uint64_t rnd64(void)
-{
-    rng_state ^= rng_state >> 12;
-    rng_state ^= rng_state << 25;
-    rng_state ^= rng_state >> 27;
-    return rng_state * 2685821657736338717u;
-}
-/* uniform in [lo, hi) */
-static long double uniform(long double lo, long double hi)
-{
-    return lo + (hi - lo) * (long double)(rnd64() >> 11) / 9007199254740992.0L;
-}
+#define TEST_RNG_SEED 0x2545F4914F6CDD1Du
+#include "test_rng.h"
 static fx_t to_fx(long double v)
 {
     return (fx_t)lrintl(v * 65536.0L);
