@@ -35,6 +35,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
 #include <time.h>
 
 #include "conf.h"
@@ -85,9 +86,11 @@ static const char usage_text[] =
     "  --rt-priority P    run the tick loop SCHED_FIFO at priority P (1..99), like\n"
     "                     the MCU's timer interrupt (needs root or CAP_SYS_NICE;\n"
     "                     default: normal scheduling)\n"
-    "  --mlock            lock all memory (mlockall) against page-fault delays. Not\n"
-    "                     on a 1-CPU VM: populating a locked address space stalls\n"
-    "                     the other real-time processes there for milliseconds\n"
+    "  --mlock            before sim time 0, read in and lock the memory mapped so\n"
+    "                     far (code and data of this program and its libraries,\n"
+    "                     mlockall MCL_CURRENT), so that no tick waits for a page\n"
+    "                     from disk; needs root, CAP_IPC_LOCK or a large enough\n"
+    "                     RLIMIT_MEMLOCK (a warning otherwise)\n"
     "  --quiet            no start line and no periodic stats (the exit line stays)\n"
     "  --help             this text\n"
     "\n"
@@ -101,12 +104,13 @@ static const char usage_text[] =
  * file inside the 1 ms loop (the old 64 KiB buffer's flush) cost up to
  * 3.8 ms in the VM and missed deadlines. 16 MiB hold about 20 minutes of sim
  * time at the default --trace-every 10, and are written out after the last
- * tick, back at normal priority. The buffer is deliberately not pre-faulted:
- * a page fault every ~30 rows costs microseconds, while tearing down 16 MiB
- * of touched pages at exit stalled a second robot's loop for 2.7 ms in the
- * VM. A longer run flushes in the loop (and its missed-deadline count says
- * so if that hurts). */
-static char trace_buf[1u << 24];
+ * tick, back at normal priority. The buffer is mapped (mmap) only after
+ * --mlock has locked everything else, and it is deliberately neither locked
+ * nor pre-faulted: a zero-fill page fault every ~30 rows costs microseconds,
+ * while tearing down 16 MiB of touched pages at exit stalled a second
+ * robot's loop for 2.7 ms in the VM. A longer run flushes in the loop (and
+ * its missed-deadline count says so if that hurts). */
+#define TRACE_BUF_BYTES (1u << 24)
 static conf_t plant_conf;
 static conf_t scen_conf;
 static sil_world_t world;
@@ -119,6 +123,8 @@ typedef struct {
     int64_t max_late_ns;
     double sum_late_ns;
     int64_t max_work_ns;       /* integrate + rx + tick + tx of one tick */
+    long major_faults;         /* page faults that waited for I/O, inside the loop */
+    long minor_faults;         /* page faults served from memory, inside the loop */
     uint64_t rx_budget_hits;   /* ticks that left frames in the socket */
     uint64_t late_hist[LATE_BUCKETS]; /* ticks by start lateness, bounds late_bound_us */
 } timing_t;
@@ -168,12 +174,13 @@ static void stats_line(const char *tag, const timing_t *tm, double wall_s)
     const scan_stats_t *s = &port.stats;
     fprintf(stderr,
             PROG ": %s: sim %.3f s wall %.3f s ticks %llu missed_deadlines %llu max_late_us %.0f "
-            "mean_late_us %.1f max_work_us %.0f rx %llu err_frames %llu rx_dropped %llu "
+            "mean_late_us %.1f max_work_us %.0f faults %ld/%ld rx %llu err_frames %llu rx_dropped %llu "
             "rx_budget_hits %llu tx %llu tx_queued %llu txq_max %u tx_dropped %llu\n",
             tag, (double)tm->ticks * 1e-3, wall_s, (unsigned long long)tm->ticks,
             (unsigned long long)tm->missed, (double)tm->max_late_ns * 1e-3,
             tm->ticks > 0u ? tm->sum_late_ns * 1e-3 / (double)tm->ticks : 0.0,
-            (double)tm->max_work_ns * 1e-3, (unsigned long long)s->rx_frames,
+            (double)tm->max_work_ns * 1e-3, tm->major_faults, tm->minor_faults,
+            (unsigned long long)s->rx_frames,
             (unsigned long long)s->rx_error_frames, (unsigned long long)s->rx_kernel_dropped,
             (unsigned long long)tm->rx_budget_hits, (unsigned long long)s->tx_frames,
             (unsigned long long)s->tx_queued, s->tx_queue_max, (unsigned long long)s->tx_dropped);
@@ -216,6 +223,8 @@ static int write_stats(const char *path, const timing_t *tm, double wall_s, doub
         }
     }
     fputs("},\n", f);
+    fprintf(f, "  \"major_faults_in_loop\": %ld, \"minor_faults_in_loop\": %ld,\n", tm->major_faults,
+            tm->minor_faults);
     fprintf(f, "  \"rx_frames\": %llu, \"rx_error_frames\": %llu, \"rx_kernel_dropped\": %llu, \"rx_ignored\": %llu, \"rx_budget_hits\": %llu,\n",
             (unsigned long long)s->rx_frames, (unsigned long long)s->rx_error_frames,
             (unsigned long long)s->rx_kernel_dropped, (unsigned long long)s->rx_ignored,
@@ -375,13 +384,30 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": %s\n", err);
         return EXIT_USAGE;
     }
+    /* --mlock: every page mapped now (this program's and its libraries'
+     * code and data, read from the file system) is faulted in and locked
+     * before sim time 0, so no tick waits for a page to be read back (in the
+     * VM, a read over 9p lets the instruction-counting clock jump by
+     * milliseconds). MCL_CURRENT only: what is mapped later (the trace
+     * buffer, heap growth) faults in from zeroed memory, without I/O. The
+     * stats' major_faults_in_loop says whether any tick waited anyway. */
+    if (mlock_all && mlockall(MCL_CURRENT) != 0) {
+        fprintf(stderr, PROG ": warning: --mlock: mlockall failed (%s); page faults may delay ticks\n",
+                strerror(errno));
+    }
     if (trace_path != NULL) {
+        void *buf = mmap(NULL, TRACE_BUF_BYTES, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+        if (buf == MAP_FAILED) {
+            fprintf(stderr, PROG ": cannot map the %u MiB trace buffer: %s\n", TRACE_BUF_BYTES >> 20,
+                    strerror(errno));
+            return EXIT_RUNTIME;
+        }
         trace = fopen(trace_path, "w");
         if (trace == NULL) {
             fprintf(stderr, PROG ": cannot write --trace '%s': %s\n", trace_path, strerror(errno));
             return EXIT_USAGE;
         }
-        setvbuf(trace, trace_buf, _IOFBF, sizeof trace_buf);
+        setvbuf(trace, (char *)buf, _IOFBF, TRACE_BUF_BYTES);
     }
     if (scan_open(&port, ifname, node_id, err, sizeof err) != 0) {
         fprintf(stderr, PROG ": %s\n", err);
@@ -411,7 +437,7 @@ int main(int argc, char **argv)
     py = world.plant.state.y_m;
 
     /* Everything that may block or take long (this line to stderr, the
-     * scheduler switch, mlockall) happens before sim time 0, and the process
+     * scheduler switch, --mlock) happens before sim time 0, and the process
      * turns real-time only now: neither its own start-up nor a second robot
      * starting beside it at the same priority can delay the first ticks.
      * t0 is printed at exit and written to --stats. */
@@ -431,13 +457,15 @@ int main(int argc, char **argv)
             return EXIT_USAGE;
         }
     }
-    if (mlock_all && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-        fprintf(stderr, PROG ": warning: --mlock: mlockall failed (%s); page faults may delay ticks\n",
-                strerror(errno));
-    }
 
     /* Sim time 0 = now; t0 is its CLOCK_REALTIME (the clock of candump's
      * time stamps), read right next to the monotonic start. */
+    {
+        struct rusage ru;
+        (void)getrusage(RUSAGE_SELF, &ru);
+        tm.major_faults = -ru.ru_majflt;
+        tm.minor_faults = -ru.ru_minflt;
+    }
     clock_gettime(CLOCK_REALTIME, &rt_now);
     clock_gettime(CLOCK_MONOTONIC, &mono_now);
     start_ns = ts_ns(&mono_now);
@@ -519,6 +547,12 @@ int main(int argc, char **argv)
         }
     }
     wall_end_ns = mono_ns();
+    {
+        struct rusage ru;
+        (void)getrusage(RUSAGE_SELF, &ru);
+        tm.major_faults += ru.ru_majflt;
+        tm.minor_faults += ru.ru_minflt;
+    }
     wall_s = (double)(wall_end_ns - start_ns) * 1e-9;
     if (rt_prio > 0u) {
         /* The ticks are over: write the outputs at normal priority, so that

@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     cmd = [args.sil, "--interface", args.interface, "--node", str(node), "--plant", args.plant, "--speed", "1",
            "--stats-interval", "0", "--quiet"]
     if os.geteuid() == 0:
-        cmd += ["--rt-priority", "50"]
+        cmd += ["--rt-priority", "50", "--mlock"]
     bus = can.Bus(interface="socketcan", channel=args.interface, receive_own_messages=True,
                   can_filters=[{"can_id": sw_id, "can_mask": 0x7FF, "extended": False},
                                {"can_id": st_id, "can_mask": 0x7FF, "extended": False}])

@@ -271,7 +271,9 @@ class SilFactory:
             conf.write_text(config)
             cmd += ["--config", str(conf)]
         if rt_priority and os.geteuid() == 0:
-            cmd += ["--rt-priority", str(rt_priority)]
+            # As a real-time Linux program runs: SCHED_FIFO, and every page
+            # of code read in and locked before the first tick (--mlock).
+            cmd += ["--rt-priority", str(rt_priority), "--mlock"]
         cmd += list(extra)
         with errf.open("w") as ef:
             proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=ef, stderr=ef)
@@ -336,3 +338,13 @@ def assert_firmware_kept_time(stats: dict[str, Any], max_late_fraction: float = 
     deadlines."""
     assert stats["max_work_us"] < stats["deadline_us"], stats
     assert stats["missed_deadlines"] <= max_late_fraction * stats["ticks"], stats
+    assert_no_tick_waited_for_disk(stats)
+
+
+def assert_no_tick_waited_for_disk(stats: dict[str, Any]) -> None:
+    """With --mlock (the tests pass it when they run as root, as in the VM)
+    no tick may take a major page fault: in the VM such a fault is a 9p read,
+    during which the instruction-counting clock jumps by up to a scheduler
+    tick (4 ms) and the robot misses deadlines it did not cause."""
+    if os.geteuid() == 0:
+        assert stats["major_faults_in_loop"] == 0, stats

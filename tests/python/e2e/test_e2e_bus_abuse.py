@@ -18,7 +18,8 @@ import pytest
 
 from swipenav_host import protocol
 
-from e2e_support import IFACE, Recorder, SilFactory, cmd_id, node_filters, wait_alive
+from e2e_support import (IFACE, Recorder, SilFactory, assert_no_tick_waited_for_disk, cmd_id, node_filters,
+                         wait_alive)
 
 NODE = 7
 SPEED = 2.0
@@ -131,8 +132,10 @@ def test_e2e_flood_and_malformed_commands_miss_no_deadline_and_change_nothing(si
     stats = robot.stop()
     tr = robot.trace()
     assert math.hypot(tr[-1]["x_true_m"] - 1.0, tr[-1]["y_true_m"] - 0.5) < 0.03
+    assert_no_tick_waited_for_disk(stats)
     assert stats["missed_deadlines"] == 0, {k: stats[k] for k in ("missed_deadlines", "max_late_us",
-                                                                  "late_histogram_us", "max_work_us")}
+                                                                  "late_histogram_us", "max_work_us",
+                                                                  "major_faults_in_loop")}
     # The kernel filter kept the flood out of the robot's process entirely.
     n_ours = len(setup) + len(sent) + 1
     assert stats["rx_frames"] == n_ours and stats["rx_ignored"] == 0, stats
