@@ -35,6 +35,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <time.h>
 
@@ -106,7 +107,8 @@ static const char usage_text[] =
  * time at the default --trace-every 10, and are written out after the last
  * tick, back at normal priority. The buffer is mapped (mmap) only after
  * --mlock has locked everything else, and it is deliberately neither locked
- * nor pre-faulted: a zero-fill page fault every ~30 rows costs microseconds,
+ * nor pre-faulted: a zero-fill 4 KiB page fault every ~30 rows costs
+ * microseconds (huge pages are off, see PR_SET_THP_DISABLE below),
  * while tearing down 16 MiB of touched pages at exit stalled a second
  * robot's loop for 2.7 ms in the VM. A longer run flushes in the loop (and
  * its missed-deadline count says so if that hurts). */
@@ -391,6 +393,13 @@ int main(int argc, char **argv)
      * milliseconds). MCL_CURRENT only: what is mapped later (the trace
      * buffer, heap growth) faults in from zeroed memory, without I/O. The
      * stats' major_faults_in_loop says whether any tick waited anyway. */
+    /* No transparent huge pages: the first write into a 2 MiB-aligned part
+     * of the trace buffer would then zero a whole 2 MiB page inside one tick
+     * (4.2 ms in the VM, measured: one minor fault, no context switch). */
+    if (prctl(PR_SET_THP_DISABLE, 1L, 0L, 0L, 0L) != 0) {
+        fprintf(stderr, PROG ": warning: cannot disable transparent huge pages (%s); a tick may stall\n",
+                strerror(errno));
+    }
     if (mlock_all && mlockall(MCL_CURRENT) != 0) {
         fprintf(stderr, PROG ": warning: --mlock: mlockall failed (%s); page faults may delay ticks\n",
                 strerror(errno));
