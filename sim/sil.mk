@@ -81,6 +81,10 @@ $(SIM_TEST_WORLD_SAN_BIN): $(BUILD)/tests/sim-c-san/%: tests/c/sim/%.c $(SIM_SAN
 	@mkdir -p $(dir $@)
 	$(call SIM_TEST_LINK,$(SIM_SAN_CFLAGS),$(SIM_SAN_LIB) $(CORE_SAN_LIB))
 
+# test_socketcan_port.c compiles the port's source into itself.
+$(call sim_test_bin,sim-c,tests/c/sim/test_socketcan_port.c) \
+$(call sim_test_bin,sim-c-san,tests/c/sim/test_socketcan_port.c): sim/sil/socketcan_port.c
+
 test-sim-c: $(SIM_TEST_BIN) $(SIM_TEST_SAN_BIN)
 	@mkdir -p $(SIM_TEST_TMP)
 	@set -e; for t in $(SIM_TEST_BIN) $(SIM_TEST_SAN_BIN); do \
