@@ -51,30 +51,96 @@ static void test_encoder_follows_a_long_random_motion_exactly(void **state)
     }
 }
 
+static void hb(fx_t volts, fx_t supply, uint32_t period, bool invert, hbridge_cmd_t *c)
+{
+    hbridge_scale_t s;
+    hbridge_scale_set(&s, supply, period);
+    hbridge_from_voltage(volts, &s, invert, c);
+}
+
 static void test_hbridge_maps_volts_to_duty_and_direction(void **state)
 {
     (void)state;
     const fx_t v12 = 12 * FX_ONE;
     hbridge_cmd_t c;
-    hbridge_from_voltage(0, v12, 8400u, false, &c);
+    hb(0, v12, 8400u, false, &c);
     assert_int_equal(c.dir, HBRIDGE_COAST);
     assert_int_equal(c.compare, 0u);
-    hbridge_from_voltage(6 * FX_ONE, v12, 8400u, false, &c);
+    hb(6 * FX_ONE, v12, 8400u, false, &c);
     assert_int_equal(c.dir, HBRIDGE_FORWARD);
     assert_int_equal(c.compare, 4200u);
-    hbridge_from_voltage(-12 * FX_ONE, v12, 8400u, false, &c);
+    hb(-12 * FX_ONE, v12, 8400u, false, &c);
     assert_int_equal(c.dir, HBRIDGE_REVERSE);
     assert_int_equal(c.compare, 8400u);
-    hbridge_from_voltage(100 * FX_ONE, v12, 8400u, false, &c); /* above the supply: full duty */
+    hb(100 * FX_ONE, v12, 8400u, false, &c); /* above the supply: full duty */
     assert_int_equal(c.compare, 8400u);
-    hbridge_from_voltage(3 * FX_ONE, v12, 8400u, true, &c);  /* mirrored motor */
+    hb(3 * FX_ONE, v12, 8400u, true, &c);  /* mirrored motor */
     assert_int_equal(c.dir, HBRIDGE_REVERSE);
     assert_int_equal(c.compare, 2100u);
-    hbridge_from_voltage(1, v12, 8400u, false, &c);           /* 15 uV rounds to duty 0 */
+    hb(1, v12, 8400u, false, &c);           /* 15 uV rounds to duty 0 */
     assert_int_equal(c.dir, HBRIDGE_FORWARD);
     assert_int_equal(c.compare, 0u);
-    hbridge_from_voltage(INT32_MIN, v12, 8400u, false, &c);   /* no overflow at the extreme */
+    hb(INT32_MIN, v12, 8400u, false, &c);   /* no overflow at the extreme */
     assert_int_equal(c.compare, 8400u);
+    hb(6 * FX_ONE, 0, 8400u, false, &c);    /* no supply: coast */
+    assert_int_equal(c.dir, HBRIDGE_COAST);
+    assert_int_equal(c.compare, 0u);
+}
+
+/* The division-free conversion against the exact one,
+ * (|v| period + supply / 2) / supply clipped to period, over random and
+ * edge supplies, periods and voltages (supply 1 LSB to 2^31 - 1, period
+ * 1 to 2^17 - 1, |v| around the supply and around every half step), and on
+ * a small grid exhaustively. */
+static void test_hbridge_without_division_equals_exact_rounding(void **state)
+{
+    (void)state;
+    const fx_t supplies[] = { 1, 2, 3, 7, 12 * FX_ONE, 24 * FX_ONE + 1, INT32_MAX };
+    const uint32_t periods[] = { 1u, 2u, 8400u, 65535u, 131071u };
+    uint64_t x = 0x5EEDB1DCE0FFu;
+    long t;
+    /* every |v| below the supply on a small grid: catches the exact steps
+     * (|v| period / supply an integer while k is not exact, e.g. 3 * 2 / 6) */
+    for (fx_t supply = 1; supply <= 160; ++supply) {
+        for (uint32_t period = 1u; period <= 48u; ++period) {
+            for (fx_t mag = 1; mag <= supply; ++mag) {
+                uint64_t want = ((uint64_t)mag * period + (uint64_t)supply / 2u) / (uint64_t)supply;
+                if (want > period) want = period;
+                hbridge_cmd_t c;
+                hb(mag, supply, period, false, &c);
+                if (c.compare != want) {
+                    fail_msg("|v| %d supply %d period %u: compare %u, want %llu", (int)mag, (int)supply,
+                             (unsigned)period, (unsigned)c.compare, (unsigned long long)want);
+                }
+            }
+        }
+    }
+    for (t = 0; t < 3000000; ++t) {
+        x ^= x >> 12; x ^= x << 25; x ^= x >> 27;
+        const uint64_t r = x * 2685821657736338717u;
+        const fx_t supply = (t & 3) ? (fx_t)(1u + (uint32_t)(r >> 33) % (uint32_t)INT32_MAX)
+                                    : supplies[(r >> 8) % 7u];
+        const uint32_t period = (t & 4) ? (uint32_t)(1u + (r >> 20) % 131071u) : periods[(r >> 4) % 5u];
+        int64_t mag;
+        switch (t % 3) {
+        case 0: mag = (int64_t)((r >> 1) & 0x7FFFFFFFu); break;               /* anywhere */
+        case 1: mag = (int64_t)supply + (int64_t)(r % 7u) - 3; break;          /* at the supply */
+        default: /* next to a half step: |v| = (2j + 1) supply / (2 period) */
+            mag = (int64_t)(((2u * (r % period) + 1u) * (uint64_t)supply) / (2u * (uint64_t)period)) +
+                  (int64_t)((r >> 40) % 3u) - 1;
+            break;
+        }
+        if (mag < 1) mag = 1;
+        if (mag > INT32_MAX) mag = INT32_MAX;
+        uint64_t want = ((uint64_t)mag * period + (uint64_t)supply / 2u) / (uint64_t)supply;
+        if (want > period) want = period;
+        hbridge_cmd_t c;
+        hb((fx_t)((t & 8) ? -mag : mag), supply, period, false, &c);
+        if (c.compare != want) {
+            fail_msg("|v| %lld supply %d period %u: compare %u, want %llu", (long long)mag, (int)supply,
+                     (unsigned)period, (unsigned)c.compare, (unsigned long long)want);
+        }
+    }
 }
 
 static void test_iwdg_picks_the_finest_prescaler_that_reaches_the_timeout(void **state)
@@ -123,6 +189,7 @@ int main(void)
         cmocka_unit_test(test_encoder_counts_backward_across_the_wrap_into_2_pow_32),
         cmocka_unit_test(test_encoder_follows_a_long_random_motion_exactly),
         cmocka_unit_test(test_hbridge_maps_volts_to_duty_and_direction),
+        cmocka_unit_test(test_hbridge_without_division_equals_exact_rounding),
         cmocka_unit_test(test_iwdg_picks_the_finest_prescaler_that_reaches_the_timeout),
         cmocka_unit_test(test_usart_brr_rounds_pclk_over_baud_and_rejects_the_unreachable),
     };

@@ -35,11 +35,21 @@ typedef struct {
     hbridge_dir_t dir;
 } hbridge_cmd_t;
 
-/* volts [V, Q16.16] on a bridge fed from supply_v [V, Q16.16, > 0] with a
- * PWM period of `period` timer counts: duty = |volts| / supply (clipped to
- * 1), compare = round(duty * period). Zero volts coasts (both inputs low). */
-void hbridge_from_voltage(fx_t volts, fx_t supply_v, uint32_t period, bool invert,
-                          hbridge_cmd_t *out);
+/* The bridge's supply [V, Q16.16, > 0] and PWM period [timer counts,
+ * < 2^17], with k = floor(period 2^32 / supply) so that the 1 kHz
+ * conversion below needs no division (a 64-bit divide is a library call of
+ * about 100 instructions on Cortex-M4). */
+typedef struct {
+    fx_t supply_v;
+    uint32_t period;
+    uint64_t k;
+} hbridge_scale_t;
+void hbridge_scale_set(hbridge_scale_t *s, fx_t supply_v, uint32_t period);
+
+/* volts [V, Q16.16] on that bridge: duty = |volts| / supply (clipped to 1),
+ * compare = round(duty * period), half up. Zero volts, or a supply <= 0,
+ * coasts (both inputs low). */
+void hbridge_from_voltage(fx_t volts, const hbridge_scale_t *s, bool invert, hbridge_cmd_t *out);
 
 /* ---- independent watchdog (RM0090 21.3.3) ----
  * t = 4 * 2^pr * (rlr + 1) / f_LSI, pr 0..6, rlr 0..4095. Picks the smallest

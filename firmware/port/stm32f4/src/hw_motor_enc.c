@@ -58,9 +58,13 @@ static void set_bridge(const hbridge_cmd_t *cmd, const board_pin_t *in1,
 
 void motor_set(fx_t volts_right, fx_t volts_left, fx_t supply_v)
 {
+    static hbridge_scale_t scale; /* supply_v 0 until the first call */
     hbridge_cmd_t r, l;
-    hbridge_from_voltage(volts_right, supply_v, pwm_period, BOARD_RIGHT_MOTOR_INVERT != 0, &r);
-    hbridge_from_voltage(volts_left, supply_v, pwm_period, BOARD_LEFT_MOTOR_INVERT != 0, &l);
+    if (scale.supply_v != supply_v || scale.period != pwm_period) {
+        hbridge_scale_set(&scale, supply_v, pwm_period);
+    }
+    hbridge_from_voltage(volts_right, &scale, BOARD_RIGHT_MOTOR_INVERT != 0, &r);
+    hbridge_from_voltage(volts_left, &scale, BOARD_LEFT_MOTOR_INVERT != 0, &l);
     set_bridge(&r, &pin_r_in1, &pin_r_in2, &TIM1->CCR[0]);
     set_bridge(&l, &pin_l_in1, &pin_l_in2, &TIM1->CCR[1]);
 }

@@ -25,24 +25,45 @@ uint32_t encoder_ext_update(encoder_ext_t *enc, uint16_t raw)
     return enc->count;
 }
 
-void hbridge_from_voltage(fx_t volts, fx_t supply_v, uint32_t period, bool invert,
-                          hbridge_cmd_t *out)
+void hbridge_scale_set(hbridge_scale_t *s, fx_t supply_v, uint32_t period)
 {
-    int64_t v = invert ? -(int64_t)volts : (int64_t)volts;
-    if (v == 0 || supply_v <= 0) {
+    s->supply_v = supply_v;
+    s->period = period;
+    /* k = floor(period 2^32 / supply): the one division, redone only when
+     * the supply or the period changes. period < 2^17: k < 2^49. */
+    s->k = supply_v > 0 ? ((uint64_t)period << 32) / (uint64_t)supply_v : 0u;
+}
+
+void hbridge_from_voltage(fx_t volts, const hbridge_scale_t *s, bool invert, hbridge_cmd_t *out)
+{
+    const int64_t v = invert ? -(int64_t)volts : (int64_t)volts;
+    if (v == 0 || s->supply_v <= 0) {
         out->compare = 0u;
         out->dir = HBRIDGE_COAST;
         return;
     }
     out->dir = v > 0 ? HBRIDGE_FORWARD : HBRIDGE_REVERSE;
     const uint64_t mag = (uint64_t)(v > 0 ? v : -v);
-    /* compare = round(|v| * period / supply); |v| < 2^31, period < 2^17:
-     * the product fits 48 bits. */
-    uint64_t c = (mag * period + (uint64_t)supply_v / 2u) / (uint64_t)supply_v;
-    if (c > period) {
-        c = period;
+    const uint64_t supply = (uint64_t)s->supply_v;
+    if (mag >= supply) {
+        out->compare = s->period; /* at or above the supply: full duty */
+        return;
     }
-    out->compare = (uint32_t)c;
+    /* compare = round(mag period / supply), rounded as
+     * (mag period + supply / 2) / supply, without dividing. With
+     * k > period 2^32 / supply - 1, q = floor(mag k / 2^32) is the floor of
+     * mag period / supply, or one below it when the true remainder r is
+     * under mag supply / 2^32 < supply / 2. The remainder against q is r,
+     * or r + supply in that case, so one test against ceil(supply / 2)
+     * rounds both right: r + supply always passes (giving the floor, as r
+     * rounds down), r passes exactly when it rounds up.
+     * mag k < period 2^32 < 2^49, mag period < 2^48, rem < 2 supply. */
+    uint64_t q = (mag * s->k) >> 32;
+    const uint64_t rem = mag * s->period - q * supply;
+    if (rem >= supply - supply / 2u) {
+        q++;
+    }
+    out->compare = (uint32_t)q;
 }
 
 int iwdg_compute(uint32_t lsi_hz, uint32_t timeout_ms, uint8_t *pr, uint16_t *rlr)
