@@ -18,8 +18,8 @@ SIM_CFLAGS := $(CSTD) $(CWARN) -O2 -g $(SIM_INC) $(CORE_INC)
 SIM_SAN_CFLAGS := $(CSTD) $(CWARN) -O1 -g $(SAN_FLAGS) $(SIM_INC) $(CORE_INC)
 SIM_HDR := $(wildcard sim/plant/*.h sim/sil/*.h) $(CORE_HDR)
 
-# Plant and file readers: need only hal.h's can_frame_t from the core.
-SIM_BASE_SRC := sim/plant/plant.c sim/sil/conf.c sim/sil/plant_file.c sim/sil/candump.c
+# Plant, file readers and command-line helpers: need only hal.h's can_frame_t from the core.
+SIM_BASE_SRC := sim/plant/plant.c sim/sil/conf.c sim/sil/plant_file.c sim/sil/candump.c sim/sil/cli_args.c
 # The world: plant + robot_t of the real core.
 SIM_WORLD_SRC := sim/sil/sil_world.c sim/sil/sil_frames.c sim/sil/trace_csv.c
 SIM_BASE_OBJ := $(patsubst sim/%.c,$(SIM_OBJ_DIR)/%.o,$(SIM_BASE_SRC))

@@ -16,13 +16,14 @@
 #include <time.h>
 
 #include "candump.h"
+#include "cli_args.h"
 #include "conf.h"
 #include "plant_file.h"
 #include "sil_world.h"
 #include "trace_csv.h"
 
 #define PROG "swipenav-sil"
-#define EXIT_USAGE 2
+#define EXIT_USAGE SIL_EXIT_USAGE
 
 static const char usage_text[] =
     "usage: " PROG " --plant PLANT.toml --config SCEN.conf --frames IN.log\n"
@@ -92,12 +93,7 @@ static double now_s(void)
 
 static int usage_error(const char *msg, const char *arg)
 {
-    if (arg != NULL) {
-        fprintf(stderr, PROG ": %s '%s' (see --help)\n", msg, arg);
-    } else {
-        fprintf(stderr, PROG ": %s (see --help)\n", msg);
-    }
-    return EXIT_USAGE;
+    return sil_usage_error(PROG, msg, arg);
 }
 
 int main(int argc, char **argv)
@@ -139,13 +135,10 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--tx-log") == 0) {
             slot = &txlog_path;
         } else if (strcmp(a, "--trace-every") == 0) {
-            char *end;
             if (i + 1 >= argc) {
                 return usage_error("--trace-every needs a value", NULL);
             }
-            trace_every = strtoul(argv[++i], &end, 10);
-            if (*argv[i] == '\0' || *end != '\0' || argv[i][0] == '-' || trace_every < 1u ||
-                trace_every > 1000000u) {
+            if (sil_parse_uint(argv[++i], 1, 1000000, &trace_every) != 0) {
                 return usage_error("--trace-every must be an integer 1..1000000, got", argv[i]);
             }
             continue;

@@ -39,6 +39,7 @@
 #include <sys/resource.h>
 #include <time.h>
 
+#include "cli_args.h"
 #include "conf.h"
 #include "plant_file.h"
 #include "sil_world.h"
@@ -46,7 +47,7 @@
 #include "socketcan_port.h"
 
 #define PROG "swipenav-sil-can"
-#define EXIT_USAGE 2
+#define EXIT_USAGE SIL_EXIT_USAGE
 #define EXIT_RUNTIME 1
 #define LATE_BUCKETS 8
 
@@ -171,6 +172,16 @@ static int64_t mono_ns(void)
     return ts_ns(&ts);
 }
 
+/* Adds (sign +1) or subtracts (-1) the process's page-fault counts so far:
+ * called at sim time 0 and after the last tick, it leaves the loop's. */
+static void add_page_faults(timing_t *tm, long sign)
+{
+    struct rusage ru;
+    (void)getrusage(RUSAGE_SELF, &ru);
+    tm->major_faults += sign * ru.ru_majflt;
+    tm->minor_faults += sign * ru.ru_minflt;
+}
+
 static void stats_line(const char *tag, const timing_t *tm, double wall_s)
 {
     const scan_stats_t *s = &port.stats;
@@ -253,37 +264,7 @@ static int write_stats(const char *path, const timing_t *tm, double wall_s, doub
 
 static int usage_error(const char *msg, const char *arg)
 {
-    if (arg != NULL) {
-        fprintf(stderr, PROG ": %s '%s' (see --help)\n", msg, arg);
-    } else {
-        fprintf(stderr, PROG ": %s (see --help)\n", msg);
-    }
-    return EXIT_USAGE;
-}
-
-/* Strict number parsing: the whole argument, finite, within [lo, hi]. */
-static int parse_double(const char *s, double lo, double hi, double *out)
-{
-    char *end;
-    double v;
-    if (s == NULL || *s == '\0') return -1;
-    errno = 0;
-    v = strtod(s, &end);
-    if (*end != '\0' || errno != 0 || !isfinite(v) || v < lo || v > hi) return -1;
-    *out = v;
-    return 0;
-}
-
-static int parse_uint(const char *s, unsigned long lo, unsigned long hi, unsigned long *out)
-{
-    char *end;
-    unsigned long v;
-    if (s == NULL || *s < '0' || *s > '9') return -1;
-    errno = 0;
-    v = strtoul(s, &end, 10);
-    if (*end != '\0' || errno != 0 || v < lo || v > hi) return -1;
-    *out = v;
-    return 0;
+    return sil_usage_error(PROG, msg, arg);
 }
 
 int main(int argc, char **argv)
@@ -307,6 +288,7 @@ int main(int argc, char **argv)
     uint8_t node_id;
 
     memset(&sc, 0, sizeof sc);
+    memset(&tm, 0, sizeof tm);
     sc.settle_s = 0.5;
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i];
@@ -337,29 +319,29 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--stats") == 0) {
             stats_path = v;
         } else if (strcmp(a, "--node") == 0) {
-            if (parse_uint(v, 0, 63, &node_arg) != 0)
+            if (sil_parse_uint(v, 0, 63, &node_arg) != 0)
                 return usage_error("--node must be an integer 0..63, got", v);
             node_given = 1;
         } else if (strcmp(a, "--speed") == 0) {
-            if (parse_double(v, 0.01, 100.0, &speed) != 0)
+            if (sil_parse_double(v, 0.01, 100.0, &speed) != 0)
                 return usage_error("--speed must be a number 0.01..100, got", v);
         } else if (strcmp(a, "--duration") == 0) {
-            if (parse_double(v, 0.001, 1e6, &duration_s) != 0)
+            if (sil_parse_double(v, 0.001, 1e6, &duration_s) != 0)
                 return usage_error("--duration must be seconds 0.001..1e6, got", v);
         } else if (strcmp(a, "--trace-every") == 0) {
-            if (parse_uint(v, 1, 100000, &trace_every) != 0)
+            if (sil_parse_uint(v, 1, 100000, &trace_every) != 0)
                 return usage_error("--trace-every must be an integer 1..100000, got", v);
         } else if (strcmp(a, "--stats-interval") == 0) {
-            if (parse_double(v, 0.0, 1e6, &stats_interval_s) != 0)
+            if (sil_parse_double(v, 0.0, 1e6, &stats_interval_s) != 0)
                 return usage_error("--stats-interval must be seconds >= 0, got", v);
         } else if (strcmp(a, "--deadline-us") == 0) {
-            if (parse_double(v, 1.0, 1e6, &deadline_us) != 0)
+            if (sil_parse_double(v, 1.0, 1e6, &deadline_us) != 0)
                 return usage_error("--deadline-us must be microseconds 1..1e6, got", v);
         } else if (strcmp(a, "--rx-budget") == 0) {
-            if (parse_uint(v, 1, 4096, &rx_budget) != 0)
+            if (sil_parse_uint(v, 1, 4096, &rx_budget) != 0)
                 return usage_error("--rx-budget must be an integer 1..4096, got", v);
         } else if (strcmp(a, "--rt-priority") == 0) {
-            if (parse_uint(v, 1, 99, &rt_prio) != 0)
+            if (sil_parse_uint(v, 1, 99, &rt_prio) != 0)
                 return usage_error("--rt-priority must be an integer 1..99, got", v);
         } else {
             return usage_error("unknown option", a);
@@ -386,13 +368,6 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": %s\n", err);
         return EXIT_USAGE;
     }
-    /* --mlock: every page mapped now (this program's and its libraries'
-     * code and data, read from the file system) is faulted in and locked
-     * before sim time 0, so no tick waits for a page to be read back (in the
-     * VM, a read over 9p lets the instruction-counting clock jump by
-     * milliseconds). MCL_CURRENT only: what is mapped later (the trace
-     * buffer, heap growth) faults in from zeroed memory, without I/O. The
-     * stats' major_faults_in_loop says whether any tick waited anyway. */
     /* No transparent huge pages: the first write into a 2 MiB-aligned part
      * of the trace buffer would then zero a whole 2 MiB page inside one tick
      * (4.2 ms in the VM, measured: one minor fault, no context switch). */
@@ -400,6 +375,13 @@ int main(int argc, char **argv)
         fprintf(stderr, PROG ": warning: cannot disable transparent huge pages (%s); a tick may stall\n",
                 strerror(errno));
     }
+    /* --mlock: every page mapped now (this program's and its libraries'
+     * code and data, read from the file system) is faulted in and locked
+     * before sim time 0, so no tick waits for a page to be read back (in the
+     * VM, a read over 9p lets the instruction-counting clock jump by
+     * milliseconds). MCL_CURRENT only: what is mapped later (the trace
+     * buffer, heap growth) faults in from zeroed memory, without I/O. The
+     * stats' major_faults_in_loop says whether any tick waited anyway. */
     if (mlock_all && mlockall(MCL_CURRENT) != 0) {
         fprintf(stderr, PROG ": warning: --mlock: mlockall failed (%s); page faults may delay ticks\n",
                 strerror(errno));
@@ -436,7 +418,6 @@ int main(int argc, char **argv)
     period_ns = (int64_t)floor(1e6 / speed + 0.5);
     deadline_ns = (int64_t)floor(deadline_us * 1e3 + 0.5);
     if (duration_s > 0.0) end_tick = (int64_t)floor(duration_s * 1000.0 + 0.5);
-    memset(&tm, 0, sizeof tm);
 
     if (trace != NULL) {
         sil_trace_write_header(trace);
@@ -469,12 +450,7 @@ int main(int argc, char **argv)
 
     /* Sim time 0 = now; t0 is its CLOCK_REALTIME (the clock of candump's
      * time stamps), read right next to the monotonic start. */
-    {
-        struct rusage ru;
-        (void)getrusage(RUSAGE_SELF, &ru);
-        tm.major_faults = -ru.ru_majflt;
-        tm.minor_faults = -ru.ru_minflt;
-    }
+    add_page_faults(&tm, -1);
     clock_gettime(CLOCK_REALTIME, &rt_now);
     clock_gettime(CLOCK_MONOTONIC, &mono_now);
     start_ns = ts_ns(&mono_now);
@@ -556,12 +532,7 @@ int main(int argc, char **argv)
         }
     }
     wall_end_ns = mono_ns();
-    {
-        struct rusage ru;
-        (void)getrusage(RUSAGE_SELF, &ru);
-        tm.major_faults += ru.ru_majflt;
-        tm.minor_faults += ru.ru_minflt;
-    }
+    add_page_faults(&tm, +1);
     wall_s = (double)(wall_end_ns - start_ns) * 1e-9;
     if (rt_prio > 0u) {
         /* The ticks are over: write the outputs at normal priority, so that

@@ -112,6 +112,16 @@ static void test_mul_q64_round_equals_128_bit_rounding_over_the_whole_range(void
     }
 }
 
+static void expect_scale(int64_t n, uint64_t k, uint64_t lim, const odometry_params_t *p, const char *what)
+{
+    const int64_t want = ref_sat_fx(ref_round_shr((i128)n * (i128)k, 32u));
+    const fx_t got = scale_q32(n, k, lim);
+    if ((int64_t)got != want) {
+        fail_msg("%s: r %d L %d cpr %u: scale_q32(%lld) = %d, want %lld", what, (int)p->wheel_radius_m,
+                 (int)p->wheel_base_m, (unsigned)p->counts_per_rev, (long long)n, (int)got, (long long)want);
+    }
+}
+
 static void check_scale(uint64_t k, uint64_t lim, const odometry_params_t *p, const char *what)
 {
     /* |n| up to 2^34: a count delta over the 8-tick window (8 x 2^31), or a
@@ -121,23 +131,12 @@ static void check_scale(uint64_t k, uint64_t lim, const odometry_params_t *p, co
     size_t i;
     long t;
     for (i = 0; i < 2u * (sizeof edges / sizeof edges[0]); ++i) {
-        const int64_t n = (i & 1u) ? -edges[i / 2u] : edges[i / 2u];
-        const int64_t want = ref_sat_fx(ref_round_shr((i128)n * (i128)k, 32u));
-        if ((int64_t)scale_q32(n, k, lim) != want) {
-            fail_msg("%s: r %d L %d cpr %u: scale_q32(%lld) = %d, want %lld", what, (int)p->wheel_radius_m,
-                     (int)p->wheel_base_m, (unsigned)p->counts_per_rev, (long long)n,
-                     (int)scale_q32(n, k, lim), (long long)want);
-        }
+        expect_scale((i & 1u) ? -edges[i / 2u] : edges[i / 2u], k, lim, p, what);
     }
     for (t = 0; t < 20000; ++t) {
         /* half of them within 2^10 of the fast path's limit */
         const int64_t n = (t & 1) ? rnd_signed(34) : ((int64_t)lim + rnd_signed(10)) * ((t & 2) ? -1 : 1);
-        const int64_t want = ref_sat_fx(ref_round_shr((i128)n * (i128)k, 32u));
-        if ((int64_t)scale_q32(n, k, lim) != want) {
-            fail_msg("%s: r %d L %d cpr %u: scale_q32(%lld) = %d, want %lld", what, (int)p->wheel_radius_m,
-                     (int)p->wheel_base_m, (unsigned)p->counts_per_rev, (long long)n,
-                     (int)scale_q32(n, k, lim), (long long)want);
-        }
+        expect_scale(n, k, lim, p, what);
     }
 }
 

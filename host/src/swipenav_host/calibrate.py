@@ -18,7 +18,6 @@ import math
 import sys
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import cv2
@@ -26,7 +25,7 @@ import numpy as np
 
 from . import config as config_mod
 from .capture import CameraSource, CameraUnavailable, VideoError, VideoFileSource
-from .cli import ArgParser, UsageError, positive_float, quiet_opencv, setup_logging
+from .cli import ArgParser, UsageError, positive_float, quiet_opencv, setup_logging, write_output
 from .config import ConfigError, DaemonConfig
 
 log = logging.getLogger("gesture-daemon.calibrate")
@@ -178,13 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         config_mod.validate(cfg)
         text = (f"# gesture-daemon calibrate: {cal.frames_used} frames, pen core V >= {cal.pen_v:.0f}, "
                 f"background V <= {cal.background_v:.0f}\n" + config_mod.to_toml(cfg))
-        if args.output:
-            try:
-                Path(args.output).write_text(text)
-            except OSError as exc:
-                raise UsageError(f"-o {args.output}: cannot write: {exc.strerror}") from None
-        else:
-            sys.stdout.write(text)
+        write_output(args.output, text, sys.stdout)
         log.info("v_min %d (pen %.0f, background %.0f), pen diameter %.4f..%.4f of the width, hue %d..%d",
                  cal.v_min, cal.pen_v, cal.background_v, cal.min_diameter, cal.max_diameter, cal.hue_min, cal.hue_max)
         return 0

@@ -8,7 +8,8 @@ import argparse
 import logging
 import os
 import sys
-from typing import Any, NoReturn
+from pathlib import Path
+from typing import Any, NoReturn, TextIO
 
 import can
 
@@ -30,6 +31,17 @@ class ArgParser(argparse.ArgumentParser):
     def fail(self, message: str) -> NoReturn:
         sys.stderr.write(f"{self.prog}: error: {message} (see {self.prog} --help)\n")
         sys.exit(2)
+
+
+def write_output(path: str | None, text: str, out: TextIO) -> None:
+    """Writes text to the -o/--output file, or to out without one."""
+    if not path:
+        out.write(text)
+        return
+    try:
+        Path(path).write_text(text)
+    except OSError as exc:
+        raise UsageError(f"-o {path}: cannot write: {exc.strerror}") from None
 
 
 def positive_float(text: str) -> float:

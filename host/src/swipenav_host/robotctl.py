@@ -15,14 +15,13 @@ import math
 import os
 import sys
 import time
-from pathlib import Path
 from typing import Any, Callable, Optional, TextIO
 
 import can
 
 from . import __version__, protocol
 from .cli import (CAN_HELP, ArgParser, UsageError, add_can_arguments, bus_kwargs, describe_bus,
-                  node_id, nonneg_float, positive_float, setup_logging)
+                  node_id, nonneg_float, positive_float, setup_logging, write_output)
 
 log = logging.getLogger("robotctl")
 
@@ -344,13 +343,7 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., can.BusABC
         if args.cmd == "dbc":
             node = args.node if args.node is not None else 0
             text = protocol.database_for_node(node).as_dbc_string()
-            if args.output:
-                try:
-                    Path(args.output).write_text(text)
-                except OSError as exc:
-                    raise UsageError(f"-o {args.output}: cannot write: {exc.strerror}") from None
-            else:
-                out.write(text)
+            write_output(args.output, text, out)
             return 0
         s = Session(args, out, bus_factory)
         if args.cmd == "heartbeat":

@@ -58,6 +58,21 @@ static void hb(fx_t volts, fx_t supply, uint32_t period, bool invert, hbridge_cm
     hbridge_from_voltage(volts, &s, invert, c);
 }
 
+/* The exact conversion, with the division: (|v| period + supply / 2) /
+ * supply, clipped to period; checked against hbridge_from_voltage. */
+static void expect_exact_compare(fx_t volts, fx_t supply, uint32_t period)
+{
+    const uint64_t mag = (uint64_t)(volts < 0 ? -(int64_t)volts : (int64_t)volts);
+    uint64_t want = (mag * period + (uint64_t)supply / 2u) / (uint64_t)supply;
+    hbridge_cmd_t c;
+    if (want > period) want = period;
+    hb(volts, supply, period, false, &c);
+    if (c.compare != want) {
+        fail_msg("|v| %llu supply %d period %u: compare %u, want %llu", (unsigned long long)mag, (int)supply,
+                 (unsigned)period, (unsigned)c.compare, (unsigned long long)want);
+    }
+}
+
 static void test_hbridge_maps_volts_to_duty_and_direction(void **state)
 {
     (void)state;
@@ -104,14 +119,7 @@ static void test_hbridge_without_division_equals_exact_rounding(void **state)
     for (fx_t supply = 1; supply <= 160; ++supply) {
         for (uint32_t period = 1u; period <= 48u; ++period) {
             for (fx_t mag = 1; mag <= supply; ++mag) {
-                uint64_t want = ((uint64_t)mag * period + (uint64_t)supply / 2u) / (uint64_t)supply;
-                if (want > period) want = period;
-                hbridge_cmd_t c;
-                hb(mag, supply, period, false, &c);
-                if (c.compare != want) {
-                    fail_msg("|v| %d supply %d period %u: compare %u, want %llu", (int)mag, (int)supply,
-                             (unsigned)period, (unsigned)c.compare, (unsigned long long)want);
-                }
+                expect_exact_compare(mag, supply, period);
             }
         }
     }
@@ -132,14 +140,7 @@ static void test_hbridge_without_division_equals_exact_rounding(void **state)
         }
         if (mag < 1) mag = 1;
         if (mag > INT32_MAX) mag = INT32_MAX;
-        uint64_t want = ((uint64_t)mag * period + (uint64_t)supply / 2u) / (uint64_t)supply;
-        if (want > period) want = period;
-        hbridge_cmd_t c;
-        hb((fx_t)((t & 8) ? -mag : mag), supply, period, false, &c);
-        if (c.compare != want) {
-            fail_msg("|v| %lld supply %d period %u: compare %u, want %llu", (long long)mag, (int)supply,
-                     (unsigned)period, (unsigned)c.compare, (unsigned long long)want);
-        }
+        expect_exact_compare((fx_t)((t & 8) ? -mag : mag), supply, period);
     }
 }
 
