@@ -170,6 +170,10 @@ void sil_world_trace(const sil_world_t *w, sil_trace_row_t *row)
     row->w_o = sil_fx_to_double(snap.w_o);
     row->w_g = sil_fx_to_double(snap.w_g);
     row->state = (int)snap.state;
+    row->nav_state = (int)snap.nav_state;
+    row->unreachable_reason = (int)snap.unreachable_reason;
+    row->clearance_m = sil_fx_to_double(snap.clearance_m);
+    row->clearance_target_m = sil_fx_to_double(snap.clearance_target_m);
 }
 
 /* ---- scenario files */

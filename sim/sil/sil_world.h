@@ -56,6 +56,10 @@ typedef struct {
     double volts_r, volts_l;                     /* applied to the plant */
     double w_o, w_g;                             /* active weights of eq. (10) */
     int state;                                   /* robot_state_t */
+    int nav_state;                               /* nav_state_t (NavStatus) */
+    int unreachable_reason;                      /* Status.unreachable_reason */
+    double clearance_m;                          /* robot's body clearance estimate */
+    double clearance_target_m;                   /* clearance target in force */
 } sil_trace_row_t;
 
 /* Start pose [m, m, rad] of plant and odometry (robot_set_pose), firmware

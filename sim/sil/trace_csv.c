@@ -10,7 +10,8 @@
 
 const char sil_trace_header[] =
     "t_s,x_true_m,y_true_m,theta_true_rad,x_est_m,y_est_m,theta_est_rad,v_mps,omega_radps,"
-    "wheel_r_radps,wheel_l_radps,volts_r,volts_l,w_o,w_g,state\n";
+    "wheel_r_radps,wheel_l_radps,volts_r,volts_l,w_o,w_g,state,"
+    "nav_state,unreachable_reason,clearance_m,clearance_target_m\n";
 
 int sil_trace_write_header(FILE *f)
 {
@@ -124,6 +125,14 @@ int sil_trace_write_row(FILE *f, const sil_world_t *w)
     p = put_fixed(p, r.w_g, 6);
     *p++ = ',';
     p = put_fixed(p, (double)r.state, 0);
+    *p++ = ',';
+    p = put_fixed(p, (double)r.nav_state, 0);
+    *p++ = ',';
+    p = put_fixed(p, (double)r.unreachable_reason, 0);
+    *p++ = ',';
+    p = put_fixed(p, r.clearance_m, 6);
+    *p++ = ',';
+    p = put_fixed(p, r.clearance_target_m, 6);
     *p++ = '\n';
     return fwrite(line, 1, (size_t)(p - line), f) == (size_t)(p - line) ? 0 : -1;
 }
@@ -136,6 +145,7 @@ const char *sil_state_name(int state)
     case ROBOT_STATE_GOAL_REACHED: return "goal_reached";
     case ROBOT_STATE_STOPPED: return "stopped";
     case ROBOT_STATE_FAULT: return "fault";
+    case ROBOT_STATE_UNREACHABLE: return "unreachable";
     default: return "?";
     }
 }

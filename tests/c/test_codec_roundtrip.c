@@ -66,13 +66,17 @@ typedef struct {
 #define F_OBSTACLE_REMOVE(X) X(index) X(all)
 #define F_COMMAND(X) X(command) X(follow_mode)
 #define F_HEARTBEAT(X) X(counter)
+#define F_SET_NAV_PARAMS(X) X(body_radius) X(clearance_margin) X(clearance_target) X(w_o_min) X(w_o_max) \
+    X(set_body_radius) X(set_clearance_margin) X(set_clearance_target) X(set_w_o_bounds)
 #define F_STATUS(X) X(state) X(follow_mode) X(heartbeat_ok) X(watchdog_armed) X(w_o) X(obstacle_count) \
-    X(fault_heartbeat_lost) X(fault_can_error) X(fault_can_bus_off) X(fault_rx_overflow)               \
+    X(unreachable_reason) X(fault_heartbeat_lost) X(fault_can_error) X(fault_can_bus_off) X(fault_rx_overflow)               \
     X(fault_drive_saturated) X(fault_stalled) X(fault_watchdog_reset) X(reject_count) X(w_g)
 #define F_POSE(X) X(x) X(y) X(theta) X(stamp_ms)
 #define F_VELOCITY(X) X(v) X(omega) X(wheel_r) X(wheel_l)
 #define F_COMMAND_REJECT(X) X(rejected_id) X(reason) X(signal) X(length)
 #define F_BUS_HEALTH(X) X(tx_error_count) X(rx_error_count) X(bus_off_count) X(rx_dropped)
+#define F_NAV_STATUS(X) X(nav_state) X(floor_active) X(waypoint_index) X(waypoint_count) X(clearance) \
+    X(clearance_target) X(body_radius) X(escapes) X(plans)
 
 DEFINE_RT(set_weights, F_SET_WEIGHTS)
 DEFINE_RT(set_goal, F_SET_GOAL)
@@ -80,11 +84,13 @@ DEFINE_RT(obstacle_set, F_OBSTACLE_SET)
 DEFINE_RT(obstacle_remove, F_OBSTACLE_REMOVE)
 DEFINE_RT(command, F_COMMAND)
 DEFINE_RT(heartbeat, F_HEARTBEAT)
+DEFINE_RT(set_nav_params, F_SET_NAV_PARAMS)
 DEFINE_RT(status, F_STATUS)
 DEFINE_RT(pose, F_POSE)
 DEFINE_RT(velocity, F_VELOCITY)
 DEFINE_RT(command_reject, F_COMMAND_REJECT)
 DEFINE_RT(bus_health, F_BUS_HEALTH)
+DEFINE_RT(nav_status, F_NAV_STATUS)
 
 /* protocol/swipenav.dbc, signal by signal (SG_ name : start|len@1+/-) */
 static const msg_t msgs[] = {
@@ -96,11 +102,17 @@ static const msg_t msgs[] = {
         { "half_y", 52, 12, 0 } },
       rt_obstacle_set, re_obstacle_set },
     { "ObstacleRemove", 4, 1, 2, { { "index", 0, 6, 0 }, { "all", 6, 1, 0 } }, rt_obstacle_remove, re_obstacle_remove },
-    { "Command", 5, 2, 2, { { "command", 0, 8, 0 }, { "follow_mode", 8, 2, 0 } }, rt_command, re_command },
+    { "Command", 5, 2, 2, { { "command", 0, 8, 0 }, { "follow_mode", 8, 3, 0 } }, rt_command, re_command },
     { "Heartbeat", 6, 1, 1, { { "counter", 0, 8, 0 } }, rt_heartbeat, re_heartbeat },
-    { "Status", 16, 8, 15,
-      { { "state", 0, 4, 0 }, { "follow_mode", 4, 2, 0 }, { "heartbeat_ok", 6, 1, 0 }, { "watchdog_armed", 7, 1, 0 },
-        { "w_o", 8, 16, 0 }, { "obstacle_count", 24, 8, 0 }, { "fault_heartbeat_lost", 32, 1, 0 },
+    { "SetNavParams", 7, 7, 9,
+      { { "body_radius", 0, 10, 0 }, { "clearance_margin", 10, 9, 0 }, { "clearance_target", 19, 11, 0 },
+        { "w_o_min", 30, 10, 0 }, { "w_o_max", 40, 10, 0 }, { "set_body_radius", 50, 1, 0 },
+        { "set_clearance_margin", 51, 1, 0 }, { "set_clearance_target", 52, 1, 0 }, { "set_w_o_bounds", 53, 1, 0 } },
+      rt_set_nav_params, re_set_nav_params },
+    { "Status", 16, 8, 16,
+      { { "state", 0, 3, 0 }, { "follow_mode", 3, 3, 0 }, { "heartbeat_ok", 6, 1, 0 }, { "watchdog_armed", 7, 1, 0 },
+        { "w_o", 8, 16, 0 }, { "obstacle_count", 24, 6, 0 }, { "unreachable_reason", 30, 2, 0 },
+        { "fault_heartbeat_lost", 32, 1, 0 },
         { "fault_can_error", 33, 1, 0 }, { "fault_can_bus_off", 34, 1, 0 }, { "fault_rx_overflow", 35, 1, 0 },
         { "fault_drive_saturated", 36, 1, 0 }, { "fault_stalled", 37, 1, 0 }, { "fault_watchdog_reset", 38, 1, 0 },
         { "reject_count", 40, 8, 0 }, { "w_g", 48, 16, 0 } },
@@ -117,6 +129,11 @@ static const msg_t msgs[] = {
       { { "tx_error_count", 0, 8, 0 }, { "rx_error_count", 8, 8, 0 }, { "bus_off_count", 16, 8, 0 },
         { "rx_dropped", 24, 8, 0 } },
       rt_bus_health, re_bus_health },
+    { "NavStatus", 21, 8, 9,
+      { { "nav_state", 0, 3, 0 }, { "floor_active", 3, 1, 0 }, { "waypoint_index", 4, 6, 0 },
+        { "waypoint_count", 10, 6, 0 }, { "clearance", 16, 16, 0 }, { "clearance_target", 32, 11, 0 },
+        { "body_radius", 43, 10, 0 }, { "escapes", 53, 6, 0 }, { "plans", 59, 5, 0 } },
+      rt_nav_status, re_nav_status },
 };
 #define NMSG (sizeof msgs / sizeof msgs[0])
 
@@ -160,15 +177,17 @@ static void test_frame_ids_and_lengths_match_dbc(void **state)
     const uint32_t ids[] = { SWIPENAV_CAN_SET_WEIGHTS_FRAME_ID, SWIPENAV_CAN_SET_GOAL_FRAME_ID,
                              SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID, SWIPENAV_CAN_OBSTACLE_REMOVE_FRAME_ID,
                              SWIPENAV_CAN_COMMAND_FRAME_ID, SWIPENAV_CAN_HEARTBEAT_FRAME_ID,
+                             SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID,
                              SWIPENAV_CAN_STATUS_FRAME_ID, SWIPENAV_CAN_POSE_FRAME_ID,
                              SWIPENAV_CAN_VELOCITY_FRAME_ID, SWIPENAV_CAN_COMMAND_REJECT_FRAME_ID,
-                             SWIPENAV_CAN_BUS_HEALTH_FRAME_ID };
+                             SWIPENAV_CAN_BUS_HEALTH_FRAME_ID, SWIPENAV_CAN_NAV_STATUS_FRAME_ID };
     const uint8_t lens[] = { SWIPENAV_CAN_SET_WEIGHTS_LENGTH, SWIPENAV_CAN_SET_GOAL_LENGTH,
                              SWIPENAV_CAN_OBSTACLE_SET_LENGTH, SWIPENAV_CAN_OBSTACLE_REMOVE_LENGTH,
                              SWIPENAV_CAN_COMMAND_LENGTH, SWIPENAV_CAN_HEARTBEAT_LENGTH,
+                             SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH,
                              SWIPENAV_CAN_STATUS_LENGTH, SWIPENAV_CAN_POSE_LENGTH,
                              SWIPENAV_CAN_VELOCITY_LENGTH, SWIPENAV_CAN_COMMAND_REJECT_LENGTH,
-                             SWIPENAV_CAN_BUS_HEALTH_LENGTH };
+                             SWIPENAV_CAN_BUS_HEALTH_LENGTH, SWIPENAV_CAN_NAV_STATUS_LENGTH };
     for (size_t i = 0; i < NMSG; i++) {
         assert_int_equal(ids[i], msgs[i].frame_id);
         assert_int_equal(lens[i], msgs[i].length);

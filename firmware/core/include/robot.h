@@ -28,7 +28,8 @@ typedef enum {
     ROBOT_STATE_RUNNING = 1,
     ROBOT_STATE_GOAL_REACHED = 2,
     ROBOT_STATE_STOPPED = 3,
-    ROBOT_STATE_FAULT = 4
+    ROBOT_STATE_FAULT = 4,
+    ROBOT_STATE_UNREACHABLE = 5   /* robust/auto: goal cannot be reached (nav.h reason) */
 } robot_state_t;
 
 /* Reject reasons, the values of CommandReject.reason in protocol/swipenav.dbc. */
@@ -86,6 +87,11 @@ typedef struct {
     bool heartbeat_ok, watchdog_armed;
     uint8_t faults;                  /* ROBOT_FAULT_* bits, Status order */
     uint8_t reject_count;
+    /* navigation (docs/navigation.md) */
+    uint8_t nav_state;               /* nav_state_t, NavStatus.nav_state */
+    uint8_t unreachable_reason;      /* nav_unreachable_t, Status.unreachable_reason */
+    fx_t clearance_m;                /* smallest body clearance (NAV sense range) */
+    fx_t clearance_target_m;         /* clearance target in force */
 } robot_snapshot_t;
 
 #define ROBOT_FAULT_HEARTBEAT_LOST   (1u << 0)

@@ -438,4 +438,8 @@ void robot_get_snapshot(const robot_t *robot, robot_snapshot_t *out)
     out->watchdog_armed = robot->watchdog_armed;
     out->faults = robot->faults;
     out->reject_count = robot->reject_count;
+    out->nav_state = 0;
+    out->unreachable_reason = 0;
+    out->clearance_m = ROBOT_FX_RATIO(65535, 1000); /* none within the sense range */
+    out->clearance_target_m = 0;
 }

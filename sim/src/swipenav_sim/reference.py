@@ -377,6 +377,11 @@ class RobotModel:
         self.staged_w_o: float | None = None
         self.goal: tuple[float, float] | None = None
         self.obstacles: dict[int, Obst] = {}
+        # navigation columns of the trace (docs/navigation.md)
+        self.nav_state = 0
+        self.unreachable_reason = 0
+        self.clearance_m = 65.535
+        self.clearance_target_m = 0.0
         self.ref_r = self.ref_l = 0.0
         self.rejects = 0
         self.reset_requested = False  # the simulator resets odometry and PI
@@ -553,7 +558,9 @@ def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantPa
     def row(t: float) -> list[float]:
         return [t, plant.x, plant.y, wrap(plant.heading), odo.x, odo.y, odo.theta,
                 r_p * plant.s, 2.0 * r_p * plant.d / L_p, plant.w_r, plant.w_l, plant.u_r, plant.u_l,
-                robot.w_o, robot.w_g, float(robot.state)]
+                robot.w_o, robot.w_g, float(robot.state),
+                float(robot.nav_state), float(robot.unreachable_reason), robot.clearance_m,
+                robot.clearance_target_m]
 
     rows.append(row(0.0))
     for k in range(1, n_ticks + 1):

@@ -20,10 +20,14 @@ COLUMNS: tuple[str, ...] = (
     "t_s", "x_true_m", "y_true_m", "theta_true_rad", "x_est_m", "y_est_m", "theta_est_rad",
     "v_mps", "omega_radps", "wheel_r_radps", "wheel_l_radps", "volts_r", "volts_l",
     "w_o", "w_g", "state",
+    # navigation (docs/navigation.md): NavStatus.nav_state, Status.unreachable_reason,
+    # the robot's own body clearance estimate (65.535 = none within sense range)
+    # and the clearance target in force
+    "nav_state", "unreachable_reason", "clearance_m", "clearance_target_m",
 )
 COL = {name: i for i, name in enumerate(COLUMNS)}
 
-STATE_IDLE, STATE_RUNNING, STATE_GOAL_REACHED, STATE_STOPPED, STATE_FAULT = range(5)
+STATE_IDLE, STATE_RUNNING, STATE_GOAL_REACHED, STATE_STOPPED, STATE_FAULT, STATE_UNREACHABLE = range(6)
 
 
 @dataclass
