@@ -15,8 +15,10 @@ tests). ``compile_scenario`` turns it into the two inputs of the lockstep SIL
   events, which are copied as written.
 
 Setup frames all carry t = 0 in this order: SetWeights (if a [weights] table
-is given), one ObstacleSet per obstacle (table index = list position), SetGoal,
-then Command start with the follow mode (unless ``autostart = false``).
+is given), SetNavParams (if a [robot] table is given; the set_ bits select the
+keys written), one ObstacleSet per obstacle (table index = list position),
+SetGoal, then Command start with the follow mode (unless
+``autostart = false``).
 
 Format (every key except name, duration_s and [goal] is optional). TOML
 rule to remember: a key written after a [table] header belongs to that
@@ -28,7 +30,8 @@ table, so the top-level keys (timeline included) come first::
     node_id = 1                # CAN node id 0..63 (default 1)
     stop_at_goal = true        # SIL ends the run settle_s after goal_reached
     settle_s = 0.5             # [s], default 0.5
-    follow_mode = "paper"      # "paper" (v = K_q, eq. 16) or "practical"
+    follow_mode = "paper"      # "paper" (v = K_q, eq. 16), "practical", "robust"
+                               # or "auto" (docs/navigation.md)
     autostart = true           # send Command start at t = 0
     timeline = [               # operator commands, each at time t [s]
       {t = 5.0, w_o = 0.2},    # SetWeights (w_o and/or w_g)
@@ -40,7 +43,8 @@ table, so the top-level keys (timeline included) come first::
       {t = 13.0, remove_obstacle = 3},                 # or "all"
       {t = 14.0, heartbeat = 0},                       # Heartbeat counter 0..255
       {t = 15.0, frame = "021#0102"},                  # raw frame, id#hexdata
-    ]
+      {t = 16.0, nav = {clearance_target = 0.2}},      # SetNavParams: any keys
+    ]                                                  # of [robot]
 
     [start]                    # initial pose of plant and odometry
     x = 0.0                    # [m]
@@ -54,6 +58,13 @@ table, so the top-level keys (timeline included) come first::
     [weights]                  # eq. (10); a missing key keeps the firmware default
     w_g = 40.0
     w_o = 1.0
+
+    [robot]                    # SetNavParams at t = 0; a missing key keeps the
+    body_radius = 0.2          # firmware default (docs/navigation.md): [m] 0.05..1
+    clearance_margin = 0.05    # the clearance floor [m] 0..0.5
+    clearance_target = 0.1     # [m] 0..2, >= clearance_margin
+    w_o_min = 0.2              # auto mode's w_o bounds 0..50, given together,
+    w_o_max = 5.0              # w_o_min <= w_o_max
 
     [plant]                    # overrides of sim/params/plant.toml keys (> 0;
     mass_kg = 2.0              # integer where the plant file has an integer)
@@ -69,8 +80,12 @@ table, so the top-level keys (timeline included) come first::
                                # what is drawn and what clearance is measured to
 
 Value ranges are the DBC's signal limits (positions +-30 m, half sizes
-0..4 m, w_o 0..50, w_g 0.01..500); events are sorted by t (equal times keep
-file order).
+0..4 m, w_o 0..50, w_g 0.01..500, SetNavParams' ranges for [robot] and nav
+events); events are sorted by t (equal times keep file order). The
+cross-checks the robot makes on SetNavParams (clearance_margin <=
+clearance_target, w_o_min <= w_o_max after the change) are made here too,
+against the firmware defaults, the [robot] table and the nav events before
+(a Command reset is not assumed to restore them).
 """
 
 from __future__ import annotations
@@ -94,15 +109,19 @@ DEFAULT_NODE_ID = 1
 DEFAULT_SETTLE_S = 0.5
 CAN_CHANNEL = "can0"
 
-FOLLOW_MODES = {"paper": 1, "practical": 2}
+FOLLOW_MODES = {"paper": 1, "practical": 2, "robust": 3, "auto": 4}
 COMMANDS = {"start": 1, "stop": 2, "reset": 3}
 SHAPES = {"circle": 0, "box": 1}
 MODELS = ("shape", "circumscribed_circle")
 
 _TOP_KEYS = {
     "name", "description", "duration_s", "node_id", "stop_at_goal", "settle_s",
-    "follow_mode", "autostart", "start", "goal", "weights", "plant", "obstacles", "timeline",
+    "follow_mode", "autostart", "start", "goal", "weights", "robot", "plant", "obstacles", "timeline",
 }
+NAV_KEYS = ("body_radius", "clearance_margin", "clearance_target", "w_o_min", "w_o_max")
+# The firmware's defaults (docs/navigation.md section 1, robot_config.h).
+NAV_DEFAULTS: dict[str, float] = {"body_radius": 0.20, "clearance_margin": 0.05, "clearance_target": 0.10,
+                                  "w_o_min": 0.2, "w_o_max": 5.0}
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 _RAW_FRAME_RE = re.compile(r"^([0-9A-Fa-f]{1,3})#((?:[0-9A-Fa-f]{2}){0,8})$")
 
@@ -144,8 +163,34 @@ class Obstacle:
 
 
 @dataclass(frozen=True)
+class NavParams:
+    """The SetNavParams fields a [robot] table or a nav event sets (None:
+    not sent, the robot keeps what it has)."""
+
+    body_radius: float | None = None
+    clearance_margin: float | None = None
+    clearance_target: float | None = None
+    w_o_min: float | None = None
+    w_o_max: float | None = None
+
+    def given(self) -> bool:
+        return any(getattr(self, k) is not None for k in NAV_KEYS)
+
+    def signals(self) -> dict[str, float | int]:
+        # Unselected fields carry the firmware default (in range); the robot
+        # ignores them because their set_ bit is 0.
+        out: dict[str, float | int] = {k: NAV_DEFAULTS[k] if getattr(self, k) is None else getattr(self, k)
+                                       for k in NAV_KEYS}
+        out["set_body_radius"] = int(self.body_radius is not None)
+        out["set_clearance_margin"] = int(self.clearance_margin is not None)
+        out["set_clearance_target"] = int(self.clearance_target is not None)
+        out["set_w_o_bounds"] = int(self.w_o_min is not None)
+        return out
+
+
+@dataclass(frozen=True)
 class Event:
-    """One timeline entry: kind is weights, goal, command, obstacle,
+    """One timeline entry: kind is weights, nav, goal, command, obstacle,
     remove_obstacle, heartbeat or frame; data holds the kind's values."""
 
     t: float
@@ -171,6 +216,7 @@ class Scenario:
     plant: Mapping[str, float | int]
     obstacles: tuple[Obstacle, ...]
     timeline: tuple[Event, ...] = field(default_factory=tuple)
+    robot: NavParams = field(default_factory=NavParams)
 
 
 # ---------------------------------------------------------------- validation
@@ -316,20 +362,47 @@ def _point(v: _V, raw: Any, key: str) -> tuple[float, float]:
     return v.number(t["x"], f"{key}.x", lo, hi, unit="m"), v.number(t["y"], f"{key}.y", lo, hi, unit="m")
 
 
+def _nav(v: _V, raw: Any, key: str, in_force: dict[str, float]) -> NavParams:
+    """A [robot] table or a nav event; in_force (the values the robot has
+    before it) is updated with what it sets."""
+    t = v.table(raw, key, NAV_KEYS)
+    if not t:
+        raise v.fail(key, f"empty table, expected one or more of {', '.join(NAV_KEYS)}")
+    if ("w_o_min" in t) != ("w_o_max" in t):
+        missing = "w_o_max" if "w_o_min" in t else "w_o_min"
+        raise v.fail(f"{key}.{missing}", "missing, w_o_min and w_o_max are set together (one SetNavParams bit)")
+    vals: dict[str, float] = {}
+    for k in NAV_KEYS:
+        if k in t:
+            lo, hi = _dbc_limits("SetNavParams", k)
+            vals[k] = v.number(t[k], f"{key}.{k}", lo, hi, unit="" if k.startswith("w_o") else "m")
+    after = {**in_force, **vals}
+    if after["clearance_margin"] > after["clearance_target"]:
+        bad = "clearance_target" if "clearance_target" in vals else "clearance_margin"
+        raise v.fail(f"{key}.{bad}", f"clearance_margin {_g(after['clearance_margin'])} m would exceed "
+                                     f"clearance_target {_g(after['clearance_target'])} m (the robot rejects it), "
+                                     "expected clearance_margin <= clearance_target")
+    if after["w_o_min"] > after["w_o_max"]:
+        raise v.fail(f"{key}.w_o_max", f"{_g(after['w_o_max'])} is below w_o_min {_g(after['w_o_min'])}, "
+                                       "expected w_o_min <= w_o_max")
+    in_force.update(vals)
+    return NavParams(**vals)
+
+
 _EVENT_KINDS = {
-    "w_o": "weights", "w_g": "weights", "goal": "goal", "command": "command",
+    "w_o": "weights", "w_g": "weights", "nav": "nav", "goal": "goal", "command": "command",
     "obstacle": "obstacle", "remove_obstacle": "remove_obstacle", "heartbeat": "heartbeat", "frame": "frame",
 }
 
 
-def _event(v: _V, raw: Any, key: str, duration_s: float) -> Event:
+def _event(v: _V, raw: Any, key: str, duration_s: float, nav_in_force: dict[str, float]) -> Event:
     allowed = ["t", *(_EVENT_KINDS), "follow_mode"]
     t = v.table(raw, key, allowed, ["t"])
     time = v.number(t["t"], f"{key}.t", 0.0, duration_s, unit="s")
     kinds = {_EVENT_KINDS[k] for k in t if k in _EVENT_KINDS}
     if len(kinds) != 1:
         what = "no action" if not kinds else "more than one action (" + ", ".join(sorted(kinds)) + ")"
-        raise v.fail(key, f"{what}, expected t plus exactly one of: w_o and/or w_g, goal, command, "
+        raise v.fail(key, f"{what}, expected t plus exactly one of: w_o and/or w_g, nav, goal, command, "
                           "obstacle, remove_obstacle, heartbeat, frame")
     kind = kinds.pop()
     if "follow_mode" in t and kind != "command":
@@ -337,6 +410,8 @@ def _event(v: _V, raw: Any, key: str, duration_s: float) -> Event:
     if kind == "weights":
         w_o, w_g = _weights(v, t, f"{key}.")
         return Event(time, kind, {"w_o": w_o, "w_g": w_g})
+    if kind == "nav":
+        return Event(time, kind, {"nav": _nav(v, t["nav"], f"{key}.nav", nav_in_force)})
     if kind == "goal":
         return Event(time, kind, {"x_y": _point(v, t["goal"], f"{key}.goal")})
     if kind == "command":
@@ -407,6 +482,9 @@ def parse_scenario(doc: Mapping[str, Any], source: str,
             raise v.fail("weights", "empty table, expected w_g and/or w_o")
         w_o, w_g = _weights(v, wt, "weights.")
 
+    nav_in_force = dict(NAV_DEFAULTS)
+    robot = _nav(v, doc["robot"], "robot", nav_in_force) if "robot" in doc else NavParams()
+
     plant: dict[str, float | int] = {}
     if "plant" in doc:
         pt = doc["plant"]
@@ -441,13 +519,21 @@ def parse_scenario(doc: Mapping[str, Any], source: str,
     raw_tl = doc.get("timeline", [])
     if not isinstance(raw_tl, list):
         raise v.fail("timeline", "not a list, expected timeline = [{t = T, ...}, ...]")
-    events = [_event(v, re_, f"timeline[{i}]", duration) for i, re_ in enumerate(raw_tl)]
-    events.sort(key=lambda e: e.t)  # stable: equal times keep file order
+    # Sorted before validation so the nav cross-checks see the robot's order.
+    order = sorted(range(len(raw_tl)), key=lambda i: _event_time(v, raw_tl[i], f"timeline[{i}]", duration))
+    by_index = {i: _event(v, raw_tl[i], f"timeline[{i}]", duration, nav_in_force) for i in order}
+    events = [by_index[i] for i in order]  # stable: equal times keep file order
 
     return Scenario(source=source, name=name, description=description, duration_s=duration,
                     node_id=node_id, stop_at_goal=stop_at_goal, settle_s=settle,
                     follow_mode=follow_mode, autostart=autostart, start=start, goal=goal,
-                    w_g=w_g, w_o=w_o, plant=plant, obstacles=tuple(obstacles), timeline=tuple(events))
+                    w_g=w_g, w_o=w_o, plant=plant, obstacles=tuple(obstacles), timeline=tuple(events),
+                    robot=robot)
+
+
+def _event_time(v: _V, raw: Any, key: str, duration_s: float) -> float:
+    t = v.table(raw, key, ["t", *(_EVENT_KINDS), "follow_mode"], ["t"])
+    return v.number(t["t"], f"{key}.t", 0.0, duration_s, unit="s")
 
 
 def load_scenario(path: str | Path, plant_keys: Mapping[str, float | int] | Iterable[str] | None = None) -> Scenario:
@@ -535,6 +621,8 @@ def scenario_frames(sc: Scenario) -> list[TimedFrame]:
 
     if sc.w_o is not None or sc.w_g is not None:
         add(0.0, "SetWeights", _weight_signals(sc.w_o, sc.w_g))
+    if sc.robot.given():
+        add(0.0, "SetNavParams", sc.robot.signals())
     for i, ob in enumerate(sc.obstacles):
         add(0.0, "ObstacleSet", ob.signals(i))
     add(0.0, "SetGoal", {"goal_x": sc.goal[0], "goal_y": sc.goal[1]})
@@ -544,6 +632,8 @@ def scenario_frames(sc: Scenario) -> list[TimedFrame]:
         d = ev.data
         if ev.kind == "weights":
             add(ev.t, "SetWeights", _weight_signals(d["w_o"], d["w_g"]))
+        elif ev.kind == "nav":
+            add(ev.t, "SetNavParams", d["nav"].signals())
         elif ev.kind == "goal":
             add(ev.t, "SetGoal", {"goal_x": d["x_y"][0], "goal_y": d["x_y"][1]})
         elif ev.kind == "command":
