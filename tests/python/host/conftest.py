@@ -73,11 +73,27 @@ class FakeRobot:
     vcan by the SIL): answers SetWeights with an immediate Status, sends
     Status at 10 Hz, rejects a SetWeights with neither select bit (reason 6,
     nothing_selected), tracks the operator heartbeat with a 500 ms timeout
-    that reverts w_o to its default."""
+    that reverts w_o to its default.
 
-    def __init__(self, channel: str, node: int = 0, dbc_file: Path = DBC_FILE, default_w_o: float = 1.0) -> None:
+    Navigation (docs/navigation.md): Command start sets state and follow_mode;
+    SetNavParams is applied or rejected by the DBC comment's rules
+    (nothing_selected; out_of_range on clearance_target / w_o_max when
+    margin > target or w_o_min > w_o_max); NavStatus goes out at 10 Hz unless
+    nav=False (the SIL before the robust/auto firmware). In auto mode the
+    robot picks its own w_o (auto_w_o, clamped to its bounds)."""
+
+    def __init__(self, channel: str, node: int = 0, dbc_file: Path = DBC_FILE, default_w_o: float = 1.0,
+                 nav: bool = True, auto_w_o: float = 2.5) -> None:
         self.db = cantools.database.load_file(str(dbc_file))
         self.node = node
+        self.nav = nav
+        self.auto_w_o = auto_w_o
+        self.state = 0
+        self.follow_mode = 1
+        self.unreachable_reason = 0
+        self.body_radius, self.margin, self.target = 0.2, 0.05, 0.1
+        self.w_o_min, self.w_o_max = 0.2, 5.0
+        self.nav_log: list[tuple[float, dict]] = []  # (time, signals) of each accepted SetNavParams
         self.bus = can.Bus(interface="virtual", channel=channel)
         self.default_w_o = default_w_o
         self.w_o = default_w_o
@@ -97,12 +113,46 @@ class FakeRobot:
         return (self.node << 5) | self.db.get_message_by_name(name).frame_id
 
     def _status(self) -> None:
+        if self.follow_mode == 4:  # auto: the robot sets w_o itself, within its bounds
+            self.w_o = round(min(max(self.auto_w_o, self.w_o_min), self.w_o_max), 3)
         data = self.db.get_message_by_name("Status").encode({
-            "state": 0, "follow_mode": 1, "heartbeat_ok": int(self.heartbeat_ok), "watchdog_armed": int(self.armed),
-            "w_o": self.w_o, "obstacle_count": 0, "fault_heartbeat_lost": int(self.heartbeat_lost),
+            "state": self.state, "follow_mode": self.follow_mode, "heartbeat_ok": int(self.heartbeat_ok),
+            "watchdog_armed": int(self.armed), "w_o": self.w_o, "obstacle_count": 0,
+            "unreachable_reason": self.unreachable_reason, "fault_heartbeat_lost": int(self.heartbeat_lost),
             "fault_can_error": 0, "fault_can_bus_off": 0, "fault_rx_overflow": 0, "fault_drive_saturated": 0,
             "fault_stalled": 0, "fault_watchdog_reset": 0, "reject_count": self.rejects & 0xFF, "w_g": self.w_g})
         self.bus.send(can.Message(arbitration_id=self._id("Status"), data=data, is_extended_id=False))
+
+    def _nav_status(self) -> None:
+        data = self.db.get_message_by_name("NavStatus").encode({
+            "nav_state": 1 if self.state == 1 and self.follow_mode in (3, 4) else 0, "floor_active": 0,
+            "waypoint_index": 0, "waypoint_count": 2, "clearance": 0.5, "clearance_target": self.target,
+            "body_radius": self.body_radius, "escapes": 0, "plans": 1})
+        self.bus.send(can.Message(arbitration_id=self._id("NavStatus"), data=data, is_extended_id=False))
+
+    def _reject(self, rejected_id: int, reason: int, signal: int, length: int) -> None:
+        self.rejects += 1
+        data = self.db.get_message_by_name("CommandReject").encode(
+            {"rejected_id": rejected_id, "reason": reason, "signal": signal, "length": length})
+        self.bus.send(can.Message(arbitration_id=self._id("CommandReject"), data=data, is_extended_id=False))
+
+    def _set_nav_params(self, now: float, sig: dict) -> None:
+        if not any(sig[k] for k in ("set_body_radius", "set_clearance_margin", "set_clearance_target",
+                                    "set_w_o_bounds")):
+            self._reject(7, 6, 255, 7)  # nothing_selected
+            return
+        r = sig["body_radius"] if sig["set_body_radius"] else self.body_radius
+        m = sig["clearance_margin"] if sig["set_clearance_margin"] else self.margin
+        t = sig["clearance_target"] if sig["set_clearance_target"] else self.target
+        lo, hi = (sig["w_o_min"], sig["w_o_max"]) if sig["set_w_o_bounds"] else (self.w_o_min, self.w_o_max)
+        if m > t + 1e-9:
+            self._reject(7, 2, 2, 7)  # out_of_range on clearance_target (signal 2)
+        elif lo > hi + 1e-9:
+            self._reject(7, 2, 4, 7)  # out_of_range on w_o_max (signal 4)
+        else:
+            self.body_radius, self.margin, self.target = round(r, 3), round(m, 3), round(t, 3)
+            self.w_o_min, self.w_o_max = round(lo, 2), round(hi, 2)
+            self.nav_log.append((now, sig))
 
     def _run(self) -> None:
         next_status = time.monotonic()
@@ -131,6 +181,14 @@ class FakeRobot:
                         if sig["set_w_g"]:
                             self.w_g = sig["w_g"]
                         self._status()
+                elif name == "Command":
+                    if sig["command"] == 1:
+                        self.state = 1
+                        self.follow_mode = sig["follow_mode"] or self.follow_mode
+                    else:
+                        self.state = 3 if sig["command"] == 2 else 0
+                elif name == "SetNavParams":
+                    self._set_nav_params(now, sig)
             if self.armed and self.last_heartbeat is not None and now - self.last_heartbeat > 0.5:
                 if self.heartbeat_ok:
                     self.heartbeat_ok = False
@@ -138,6 +196,8 @@ class FakeRobot:
                     self.w_o = self.default_w_o
             if now >= next_status:
                 self._status()
+                if self.nav:
+                    self._nav_status()
                 next_status = now + 0.1
 
     def frames(self, name: str) -> list[tuple[float, dict]]:
