@@ -2,8 +2,9 @@
 # sim/sil/cli_test.sh - end-to-end checks of the swipenav-sil command line:
 # usage errors, FILE:LINE messages for bad inputs (and no output written),
 # the exact trace header, the frame delivery tick, log_t0, --trace-every,
-# stop_at_goal, and the TX log (read back with python-can when the venv is
-# there). Run by `make test-sil-cli`.
+# stop_at_goal, the TX log (read back with python-can when the venv is
+# there) and --batch (the same traces as one process per scene, per-line
+# errors, the others still run). Run by `make test-sil-cli`.
 #
 #   cli_test.sh SIL_BIN PLANT_TOML WORK_DIR [PYTHON]
 set -u -o pipefail
@@ -90,10 +91,10 @@ expect_exit 2 "cannot write --trace" -- --plant "$PLANT" --config scen.conf --fr
 
 # ---- trace format and the delivery tick
 run scen.conf in.log t.csv t.log && ok || fail "run scen.conf"
-hdr='t_s,x_true_m,y_true_m,theta_true_rad,x_est_m,y_est_m,theta_est_rad,v_mps,omega_radps,wheel_r_radps,wheel_l_radps,volts_r,volts_l,w_o,w_g,state'
+hdr='t_s,x_true_m,y_true_m,theta_true_rad,x_est_m,y_est_m,theta_est_rad,v_mps,omega_radps,wheel_r_radps,wheel_l_radps,volts_r,volts_l,w_o,w_g,state,nav_state,unreachable_reason,clearance_m,clearance_target_m'
 [ "$(head -1 t.csv)" = "$hdr" ] && ok || fail "trace header: $(head -1 t.csv)"
 [ "$(wc -l < t.csv)" = 102 ] && ok || fail "0.1 s at 1 ms: want header + 101 rows, got $(wc -l < t.csv) lines"
-[ "$(awk -F, 'NR > 1 && NF != 16' t.csv | wc -l)" = 0 ] && ok || fail "rows without 16 columns"
+[ "$(awk -F, 'NR > 1 && NF != 20' t.csv | wc -l)" = 0 ] && ok || fail "rows without 20 columns"
 state_at() { awk -F, -v t="$2" '$1 == t {print $16}' "$1"; }
 # start at 0.0105 s -> first tick at or after it: 0.011 s; stop at exactly 0.020 s -> 0.020 s
 [ "$(state_at t.csv 0.010)" = 0 ] && [ "$(state_at t.csv 0.011)" = 1 ] && ok ||
@@ -131,6 +132,47 @@ else
         fail "run must end settle_s = 0.25 s after goal_reached ($t_goal), ended $t_last"
     awk -F, 'END {d = ($2 - 0.5) ^ 2 + $3 ^ 2; exit !(d < 0.03 ^ 2)}' g.csv && ok || fail "true end pose not within 3 cm of the goal: $(tail -1 g.csv)"
 fi
+
+# ---- --batch: one process, many scenes, each as if run alone
+expect_exit 2 "no --config, --frames, --trace or --tx-log with it" -- --plant "$PLANT" --batch x.list --config scen.conf
+expect_exit 2 "cannot open --batch 'absent.list'" -- --plant "$PLANT" --batch absent.list
+cat > good.list <<'EOF'
+# conf frames trace [txlog]
+goal.conf goal.log b1.csv b1.log
+
+scen.conf   in.log   b2.csv
+goal.conf goal.log b3.csv
+EOF
+rm -f b2.log
+out=$("$SIL" --plant "$PLANT" --batch good.list 2>&1) && ok || fail "batch good.list: $out"
+[ "$(printf '%s\n' "$out" | grep -c '^good.list:[245]: b[123].csv: .* state ')" = 3 ] && ok ||
+    fail "batch: want one summary line per scene, got '$out'"
+cmp -s b1.csv g.csv && cmp -s b1.log g.log && ok || fail "batch scene 1 differs from the single run (trace or tx log)"
+cmp -s b2.csv t.csv && ok || fail "batch scene 2 differs from the single run"
+cmp -s b3.csv g.csv && ok || fail "batch: the same scene run again after others differs (state carried over)"
+[ ! -e b2.log ] && ok || fail "batch wrote a tx log that the line did not ask for"
+# per-line errors: named LIST:LINE, the other scenes still run, exit 2 for bad input
+rm -f c1.csv c3.csv c4.csv c5.csv
+printf 'goal.conf goal.log c1.csv\nonly two\nunknown.conf in.log c3.csv\nscen.conf in.log c4.csv c4.log extra\nscen.conf odd.log c5.csv\n' > bad.list
+out=$("$SIL" --plant "$PLANT" --batch bad.list --quiet 2>&1 >/dev/null); rc=$?
+[ "$rc" = 2 ] && ok || fail "batch with bad lines: exit $rc, want 2"
+[[ "$out" == *"bad.list:2: expected \`CONF FRAMES TRACE [TXLOG]\`, got 2 fields"* ]] && ok || fail "field count: '$out'"
+[[ "$out" == *"bad.list:3: unknown.conf:3: unknown key 'foo'"* ]] && ok || fail "bad conf in a batch: '$out'"
+[[ "$out" == *"bad.list:4: expected \`CONF FRAMES TRACE [TXLOG]\`, got more than 4 fields"* ]] && ok || fail "too many fields: '$out'"
+[[ "$out" == *"bad.list:5: odd.log:2: data must be an even number of hex digits"* ]] && ok || fail "bad frames in a batch: '$out'"
+[[ "$out" == *"bad.list: 4 of 5 scenes failed"* ]] && ok || fail "batch failure count: '$out'"
+cmp -s c1.csv g.csv && [ ! -e c3.csv ] && [ ! -e c4.csv ] && [ ! -e c5.csv ] && ok || fail "batch: good scene missing or bad scenes wrote output"
+# a run-time failure (a full disk) is exit 1 and does not stop the batch
+if [ -w /dev/full ]; then
+    printf 'scen.conf in.log /dev/full\nscen.conf in.log d2.csv\n' > full.list
+    out=$("$SIL" --plant "$PLANT" --batch full.list --quiet 2>&1 >/dev/null); rc=$?
+    [ "$rc" = 1 ] && [[ "$out" == *"full.list:1: writing --trace '/dev/full' failed"* ]] && cmp -s d2.csv t.csv && ok ||
+        fail "batch run-time failure: exit $rc, '$out'"
+fi
+# --trace-every applies to every scene of the batch
+printf 'scen.conf in.log e7.csv\n' > every.list
+"$SIL" --plant "$PLANT" --batch every.list --quiet --trace-every 7 && cmp -s e7.csv every.csv && ok ||
+    fail "batch --trace-every 7 differs from the single run"
 
 # ---- TX log read back by python-can and decoded with the DBC
 if [ -n "$PY" ] && [ -x "$PY" ]; then

@@ -4,12 +4,16 @@
  * The real firmware core (robot_t, built natively) drives the simulated
  * plant (sim/plant) in 1 ms steps, as fast as the host allows; the operator's
  * CAN frames come from a candump -l log and every frame the robot sends is
- * logged the same way. See usage() for the files.
+ * logged the same way. See usage() for the files. --batch LIST runs many
+ * scenes in one process (one line of LIST each), so a benchmark of hundreds
+ * of scenes does not pay a process start per scene.
  */
 #define _POSIX_C_SOURCE 200809L
 
+#include <ctype.h>
 #include <errno.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -28,6 +32,7 @@
 static const char usage_text[] =
     "usage: " PROG " --plant PLANT.toml --config SCEN.conf --frames IN.log\n"
     "                    --trace OUT.csv --tx-log OUT.log [--trace-every N] [--quiet]\n"
+    "       " PROG " --plant PLANT.toml --batch LIST [--trace-every N] [--quiet]\n"
     "\n"
     "Lockstep software-in-the-loop: the real firmware core (robot_tick at 1 kHz)\n"
     "drives the DC-motor + body plant (paper eqs. 1-7, RK4, voltage held over each\n"
@@ -47,15 +52,26 @@ static const char usage_text[] =
     "                     (minus log_t0). Classic 11-bit data frames only.\n"
     "  --trace FILE       CSV, one row at t = 0 and per tick (or per N ticks, and the\n"
     "                     last): t_s, true pose, odometry estimate, true v, omega,\n"
-    "                     wheel rates, plant voltages, active w_o, w_g, robot state\n"
+    "                     wheel rates, plant voltages, active w_o, w_g, robot state,\n"
+    "                     nav_state, unreachable_reason, clearance_m,\n"
+    "                     clearance_target_m\n"
     "  --tx-log FILE      every frame the robot sent, candump -l lines, interface\n"
     "                     can0, time stamp = sim time + log_t0\n"
+    "  --batch LIST       run many scenes, one after the other, each from a fresh\n"
+    "                     robot and plant (the same as one process per scene). Each\n"
+    "                     line of LIST: `CONF FRAMES TRACE [TXLOG]` (paths separated\n"
+    "                     by blanks, no blanks inside a path); blank lines and lines\n"
+    "                     starting with # are skipped. A scene that fails is reported\n"
+    "                     as `LIST:LINE: reason` on stderr and the others still run.\n"
+    "                     Without --quiet one summary line per scene on stdout.\n"
     "  --trace-every N    write every N-th tick only (default 1)\n"
     "  --quiet            no summary on stdout\n"
     "  --help             this text\n"
     "\n"
-    "Exit status: 0 done, 1 run-time failure (writing an output), 2 bad usage or\n"
-    "bad input (the message names FILE:LINE and the reason).\n";
+    "Exit status: 0 done (with --batch: every scene), 1 run-time failure (writing an\n"
+    "output), 2 bad usage or bad input (the message names FILE:LINE and the\n"
+    "reason). With --batch: 2 if any scene had bad input, else 1 if any failed at\n"
+    "run time; a last stderr line counts the failed scenes.\n";
 
 
 /* Big stdio buffers: the run writes a few MB and must stay I/O-light. */
@@ -68,16 +84,26 @@ static conf_t scen_conf;
 static sil_world_t world;
 
 typedef struct {
-    FILE *file;
+    FILE *file;     /* NULL: frames are counted, not logged */
     int64_t t0_ns;
     int failed;
 } tx_log_t;
+
+/* Where a scene's messages go: "swipenav-sil: " alone, or with "LIST:LINE: " too. */
+typedef struct {
+    const char *list;  /* NULL outside --batch */
+    unsigned line;
+} where_t;
 
 static bool on_tx(void *ctx, int64_t t_ns, const can_frame_t *frame)
 {
     tx_log_t *log = (tx_log_t *)ctx;
     char line[CANDUMP_LINE_MAX];
-    size_t n = candump_format(line, sizeof line, t_ns + log->t0_ns, "can0", frame);
+    size_t n;
+    if (log->file == NULL) {
+        return true;
+    }
+    n = candump_format(line, sizeof line, t_ns + log->t0_ns, "can0", frame);
     if (n == 0 || fwrite(line, 1, n, log->file) != n) {
         log->failed = 1;
     }
@@ -96,14 +122,36 @@ static int usage_error(const char *msg, const char *arg)
     return sil_usage_error(PROG, msg, arg);
 }
 
-int main(int argc, char **argv)
+static void scene_error(const where_t *w, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+static void scene_error(const where_t *w, const char *fmt, ...)
 {
-    const char *plant_path = NULL, *config_path = NULL, *frames_path = NULL;
-    const char *trace_path = NULL, *txlog_path = NULL;
-    unsigned long trace_every = 1;
-    int quiet = 0;
+    va_list ap;
+    fputs(PROG ": ", stderr);
+    if (w->list != NULL) {
+        fprintf(stderr, "%s:%u: ", w->list, w->line);
+    }
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+}
+
+typedef struct {
+    const char *config, *frames, *trace, *txlog;  /* txlog may be NULL (batch only) */
+} scene_files_t;
+
+/* One scene from a fresh world; base = the plant file's parameters (the
+ * scene's plant.<key> overrides apply to a copy). Returns the exit status. */
+static int run_scene(const plant_params_t *base, const scene_files_t *f, unsigned long trace_every,
+                     int quiet, const where_t *where)
+{
     char err[1024];
-    plant_params_t params;
+    plant_params_t params = *base;
     sil_scenario_t sc;
     candump_reader_t rd;
     candump_record_t rec;
@@ -112,77 +160,32 @@ int main(int argc, char **argv)
     uint64_t n_ticks, end_tick, goal_tick = 0, k;
     uint64_t frames_total = 0, frames_delivered = 0, frames_late = 0;
     int64_t t0_ns, rec_t_ns = 0;
-    int have_rec, rc, i, goal_seen = 0;
+    int have_rec, rc, goal_seen = 0;
     double path_m = 0.0, px, py, wall0, wall;
 
-    for (i = 1; i < argc; ++i) {
-        const char *a = argv[i];
-        const char **slot = NULL;
-        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
-            fputs(usage_text, stdout);
-            return 0;
-        } else if (strcmp(a, "--quiet") == 0) {
-            quiet = 1;
-            continue;
-        } else if (strcmp(a, "--plant") == 0) {
-            slot = &plant_path;
-        } else if (strcmp(a, "--config") == 0) {
-            slot = &config_path;
-        } else if (strcmp(a, "--frames") == 0) {
-            slot = &frames_path;
-        } else if (strcmp(a, "--trace") == 0) {
-            slot = &trace_path;
-        } else if (strcmp(a, "--tx-log") == 0) {
-            slot = &txlog_path;
-        } else if (strcmp(a, "--trace-every") == 0) {
-            if (i + 1 >= argc) {
-                return usage_error("--trace-every needs a value", NULL);
-            }
-            if (sil_parse_uint(argv[++i], 1, 1000000, &trace_every) != 0) {
-                return usage_error("--trace-every must be an integer 1..1000000, got", argv[i]);
-            }
-            continue;
-        } else {
-            return usage_error("unknown option", a);
-        }
-        if (i + 1 >= argc) {
-            return usage_error("option needs a file name:", a);
-        }
-        if (*slot != NULL) {
-            return usage_error("option given twice:", a);
-        }
-        *slot = argv[++i];
-    }
-    if (plant_path == NULL) return usage_error("missing --plant FILE", NULL);
-    if (config_path == NULL) return usage_error("missing --config FILE", NULL);
-    if (frames_path == NULL) return usage_error("missing --frames FILE", NULL);
-    if (trace_path == NULL) return usage_error("missing --trace FILE", NULL);
-    if (txlog_path == NULL) return usage_error("missing --tx-log FILE", NULL);
-
     /* ---- inputs: all checked before anything is written */
-    if (plant_file_load(&plant_conf, plant_path, &params, err, sizeof err) != 0 ||
-        conf_parse_file(&scen_conf, config_path, err, sizeof err) != 0 ||
+    if (conf_parse_file(&scen_conf, f->config, err, sizeof err) != 0 ||
         sil_scenario_load(&scen_conf, &params, &sc, err, sizeof err) != 0) {
-        fprintf(stderr, PROG ": %s\n", err);
+        scene_error(where, "%s", err);
         return EXIT_USAGE;
     }
     t0_ns = sc.log_t0_us * 1000;
     /* First pass over the frames: syntax, order, not before log_t0. */
-    if (candump_reader_open(&rd, frames_path, err, sizeof err) != 0) {
-        fprintf(stderr, PROG ": %s\n", err);
+    if (candump_reader_open(&rd, f->frames, err, sizeof err) != 0) {
+        scene_error(where, "%s", err);
         return EXIT_USAGE;
     }
     while ((rc = candump_reader_next(&rd, &rec, err, sizeof err)) == 1) {
         if (rec.t_ns < t0_ns) {
-            fprintf(stderr, PROG ": %s:%u: frame time stamp is before log_t0 (%.6f s)\n",
-                    frames_path, rd.line, (double)sc.log_t0_us * 1e-6);
+            scene_error(where, "%s:%u: frame time stamp is before log_t0 (%.6f s)", f->frames, rd.line,
+                        (double)sc.log_t0_us * 1e-6);
             candump_reader_close(&rd);
             return EXIT_USAGE;
         }
         frames_total++;
     }
     if (rc < 0) {
-        fprintf(stderr, PROG ": %s\n", err);
+        scene_error(where, "%s", err);
         candump_reader_close(&rd);
         return EXIT_USAGE;
     }
@@ -192,27 +195,30 @@ int main(int argc, char **argv)
 
     if (sil_world_init(&world, &params, sc.start_x_m, sc.start_y_m, sc.start_theta_rad, sc.node_id,
                        err, sizeof err) != 0) {
-        fprintf(stderr, PROG ": %s: %s\n", config_path, err);
+        scene_error(where, "%s: %s", f->config, err);
         candump_reader_close(&rd);
         return EXIT_USAGE;
     }
 
     /* ---- outputs */
-    trace = fopen(trace_path, "w");
+    trace = fopen(f->trace, "w");
     if (trace == NULL) {
-        fprintf(stderr, PROG ": cannot write --trace '%s': %s\n", trace_path, strerror(errno));
+        scene_error(where, "cannot write --trace '%s': %s", f->trace, strerror(errno));
         candump_reader_close(&rd);
         return EXIT_USAGE;
     }
-    txlog.file = fopen(txlog_path, "w");
-    if (txlog.file == NULL) {
-        fprintf(stderr, PROG ": cannot write --tx-log '%s': %s\n", txlog_path, strerror(errno));
-        fclose(trace);
-        candump_reader_close(&rd);
-        return EXIT_USAGE;
+    txlog.file = NULL;
+    if (f->txlog != NULL) {
+        txlog.file = fopen(f->txlog, "w");
+        if (txlog.file == NULL) {
+            scene_error(where, "cannot write --tx-log '%s': %s", f->txlog, strerror(errno));
+            fclose(trace);
+            candump_reader_close(&rd);
+            return EXIT_USAGE;
+        }
+        setvbuf(txlog.file, txlog_buf, _IOFBF, sizeof txlog_buf);
     }
     setvbuf(trace, trace_buf, _IOFBF, sizeof trace_buf);
-    setvbuf(txlog.file, txlog_buf, _IOFBF, sizeof txlog_buf);
     txlog.t0_ns = t0_ns;
     txlog.failed = 0;
     sil_world_set_tx(&world, on_tx, &txlog);
@@ -220,8 +226,8 @@ int main(int argc, char **argv)
     /* ---- run */
     n_ticks = (uint64_t)floor(sc.duration_s * 1000.0 + 0.5);
     end_tick = n_ticks;
-    sil_trace_write_header(trace);
-    rc = sil_trace_write_row(trace, &world);
+    rc = sil_trace_write_header(trace);
+    if (rc == 0) rc = sil_trace_write_row(trace, &world);
     px = world.plant.state.x_m;
     py = world.plant.state.y_m;
     have_rec = candump_reader_next(&rd, &rec, err, sizeof err);
@@ -239,7 +245,7 @@ int main(int argc, char **argv)
             if (have_rec == 1) rec_t_ns = rec.t_ns - t0_ns;
         }
         if (have_rec < 0) { /* cannot happen after the first pass, but an edited file could */
-            fprintf(stderr, PROG ": %s\n", err);
+            scene_error(where, "%s", err);
             rc = -2;
             break;
         }
@@ -265,18 +271,20 @@ int main(int argc, char **argv)
     candump_reader_close(&rd);
 
     if (fflush(trace) != 0 || ferror(trace) || rc == -1) {
-        fprintf(stderr, PROG ": writing --trace '%s' failed: %s\n", trace_path, strerror(errno));
+        scene_error(where, "writing --trace '%s' failed: %s", f->trace, strerror(errno));
         fclose(trace);
-        fclose(txlog.file);
+        if (txlog.file != NULL) fclose(txlog.file);
         return 1;
     }
     fclose(trace);
-    if (fflush(txlog.file) != 0 || ferror(txlog.file) || txlog.failed) {
-        fprintf(stderr, PROG ": writing --tx-log '%s' failed\n", txlog_path);
+    if (txlog.file != NULL) {
+        if (fflush(txlog.file) != 0 || ferror(txlog.file) || txlog.failed) {
+            scene_error(where, "writing --tx-log '%s' failed", f->txlog);
+            fclose(txlog.file);
+            return 1;
+        }
         fclose(txlog.file);
-        return 1;
     }
-    fclose(txlog.file);
     if (rc == -2) {
         return EXIT_USAGE;
     }
@@ -285,6 +293,15 @@ int main(int argc, char **argv)
         sil_trace_row_t r;
         const uint64_t ran = end_tick < n_ticks ? end_tick : n_ticks;
         sil_world_trace(&world, &r);
+        if (where->list != NULL) {
+            printf("%s:%u: %s: %.3f s in %.1f ms, state %s", where->list, where->line, f->trace,
+                   (double)ran * 1e-3, wall * 1e3, sil_state_name(r.state));
+            if (goal_seen) {
+                printf(" (goal_reached at %.3f s)", (double)goal_tick * 1e-3);
+            }
+            printf(", path %.4f m\n", path_m);
+            return 0;
+        }
         printf(PROG ": %.3f s simulated in %.1f ms (%.0fx real time, trace and log included)\n",
                (double)ran * 1e-3, wall * 1e3, wall > 0.0 ? (double)ran * 1e-3 / wall : 0.0);
         printf("  state %s", sil_state_name(r.state));
@@ -299,4 +316,160 @@ int main(int argc, char **argv)
                (unsigned long long)world.tx_frames);
     }
     return 0;
+}
+
+#define BATCH_LINE_MAX 4096
+#define BATCH_FIELDS 4
+
+/* Splits line (modified in place) at blanks; returns the field count, or
+ * BATCH_FIELDS + 1 when there are more. */
+static int split_fields(char *line, char **field)
+{
+    int n = 0;
+    char *p = line;
+    for (;;) {
+        while (*p != '\0' && isspace((unsigned char)*p)) p++;
+        if (*p == '\0') return n;
+        if (n == BATCH_FIELDS) return BATCH_FIELDS + 1;
+        field[n++] = p;
+        while (*p != '\0' && !isspace((unsigned char)*p)) p++;
+        if (*p != '\0') *p++ = '\0';
+    }
+}
+
+static int run_batch(const plant_params_t *base, const char *list_path, unsigned long trace_every, int quiet)
+{
+    char line[BATCH_LINE_MAX + 2];
+    char *field[BATCH_FIELDS];
+    where_t where;
+    unsigned scenes = 0, failed = 0;
+    int bad_input = 0, runtime = 0;
+    FILE *list = fopen(list_path, "r");
+    if (list == NULL) {
+        fprintf(stderr, PROG ": cannot open --batch '%s': %s\n", list_path, strerror(errno));
+        return EXIT_USAGE;
+    }
+    where.list = list_path;
+    where.line = 0;
+    while (fgets(line, sizeof line, list) != NULL) {
+        size_t len = strlen(line);
+        int n, rc;
+        scene_files_t f;
+        where.line++;
+        if (len > 0 && line[len - 1] != '\n' && !feof(list)) {
+            int c;
+            while ((c = fgetc(list)) != EOF && c != '\n') {
+            }
+            scene_error(&where, "line longer than %d characters", BATCH_LINE_MAX);
+            scenes++;
+            failed++;
+            bad_input = 1;
+            continue;
+        }
+        n = split_fields(line, field);
+        if (n == 0 || field[0][0] == '#') {
+            continue;
+        }
+        scenes++;
+        if (n < 3 || n > BATCH_FIELDS) {
+            scene_error(&where, "expected `CONF FRAMES TRACE [TXLOG]`, got %s%d fields",
+                        n > BATCH_FIELDS ? "more than " : "", n > BATCH_FIELDS ? BATCH_FIELDS : n);
+            failed++;
+            bad_input = 1;
+            continue;
+        }
+        f.config = field[0];
+        f.frames = field[1];
+        f.trace = field[2];
+        f.txlog = n == 4 ? field[3] : NULL;
+        rc = run_scene(base, &f, trace_every, quiet, &where);
+        if (rc != 0) {
+            failed++;
+            if (rc == EXIT_USAGE) bad_input = 1;
+            else runtime = 1;
+        }
+    }
+    if (ferror(list)) {
+        fprintf(stderr, PROG ": reading --batch '%s' failed\n", list_path);
+        fclose(list);
+        return 1;
+    }
+    fclose(list);
+    if (failed > 0) {
+        fprintf(stderr, PROG ": %s: %u of %u scenes failed\n", list_path, failed, scenes);
+    }
+    return bad_input ? EXIT_USAGE : runtime ? 1 : 0;
+}
+
+int main(int argc, char **argv)
+{
+    const char *plant_path = NULL, *batch_path = NULL;
+    scene_files_t f = {NULL, NULL, NULL, NULL};
+    unsigned long trace_every = 1;
+    int quiet = 0;
+    int i;
+    char err[1024];
+    plant_params_t params;
+    where_t where = {NULL, 0};
+
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        const char **slot = NULL;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            fputs(usage_text, stdout);
+            return 0;
+        } else if (strcmp(a, "--quiet") == 0) {
+            quiet = 1;
+            continue;
+        } else if (strcmp(a, "--plant") == 0) {
+            slot = &plant_path;
+        } else if (strcmp(a, "--config") == 0) {
+            slot = &f.config;
+        } else if (strcmp(a, "--frames") == 0) {
+            slot = &f.frames;
+        } else if (strcmp(a, "--trace") == 0) {
+            slot = &f.trace;
+        } else if (strcmp(a, "--tx-log") == 0) {
+            slot = &f.txlog;
+        } else if (strcmp(a, "--batch") == 0) {
+            slot = &batch_path;
+        } else if (strcmp(a, "--trace-every") == 0) {
+            if (i + 1 >= argc) {
+                return usage_error("--trace-every needs a value", NULL);
+            }
+            if (sil_parse_uint(argv[++i], 1, 1000000, &trace_every) != 0) {
+                return usage_error("--trace-every must be an integer 1..1000000, got", argv[i]);
+            }
+            continue;
+        } else {
+            return usage_error("unknown option", a);
+        }
+        if (i + 1 >= argc) {
+            return usage_error("option needs a file name:", a);
+        }
+        if (*slot != NULL) {
+            return usage_error("option given twice:", a);
+        }
+        *slot = argv[++i];
+    }
+    if (plant_path == NULL) return usage_error("missing --plant FILE", NULL);
+    if (batch_path != NULL) {
+        if (f.config != NULL || f.frames != NULL || f.trace != NULL || f.txlog != NULL) {
+            return usage_error("--batch takes the scenes' files from LIST: no --config, --frames, "
+                               "--trace or --tx-log with it", NULL);
+        }
+    } else {
+        if (f.config == NULL) return usage_error("missing --config FILE", NULL);
+        if (f.frames == NULL) return usage_error("missing --frames FILE", NULL);
+        if (f.trace == NULL) return usage_error("missing --trace FILE", NULL);
+        if (f.txlog == NULL) return usage_error("missing --tx-log FILE", NULL);
+    }
+    if (plant_file_load(&plant_conf, plant_path, &params, err, sizeof err) != 0) {
+        fprintf(stderr, PROG ": %s\n", err);
+        return EXIT_USAGE;
+    }
+    if (batch_path != NULL) {
+        return run_batch(&params, batch_path, trace_every, quiet);
+    }
+    return run_scene(&params, &f, trace_every, quiet, &where);
 }
