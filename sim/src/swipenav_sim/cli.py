@@ -20,7 +20,7 @@ from typing import Sequence
 from .compare import compare_traces
 from .engines import ENGINES, run_engine
 from .errors import SilError, SimInputError
-from .metrics import compute_metrics
+from .metrics import body_radius_m, compute_metrics
 from .params import DEFAULT_CONFIG_HEADER, DEFAULT_PLANT_FILE, read_plant_file
 from .scenario import Scenario, compile_scenario, final_goal, load_scenario, obstacle_intervals
 
@@ -75,9 +75,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default: %(default)s)")
     r.add_argument("--trace-every", type=int, default=10, metavar="N",
                    help="one trace row every N ticks of 1 ms (default: %(default)s)")
-    r.add_argument("--robot-radius", type=float, default=0.0, metavar="M",
-                   help="subtract this radius [m] from the obstacle clearance (default: 0, the "
-                        "robot's centre)")
+    r.add_argument("--robot-radius", type=float, default=None, metavar="M",
+                   help="body radius [m] the clearance is measured for (default: the scenario's "
+                        "[robot] body_radius, else the firmware default 0.2; 0: the robot's centre)")
     r.add_argument("--plot", action="store_true", help="also write DIR/path.png")
     _common(r)
     return ap
@@ -112,10 +112,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.trace_every < 1:
             raise SimInputError(f"--trace-every {args.trace_every}: expected an integer >= 1")
+        radius = body_radius_m(sc) if args.robot_radius is None else args.robot_radius
+        if not (0.0 <= radius <= 10.0):
+            raise SimInputError(f"--robot-radius {args.robot_radius}: expected a radius 0..10 m")
         engines = ENGINES if args.engine == "both" else (args.engine,)
         runs = {e: run_engine(e, compiled, args.out, plant_file=args.plant, config_header=args.config_header,
                               sil=args.sil, trace_every=args.trace_every) for e in engines}
-        doc = _metrics_doc(sc, runs, args.robot_radius)
+        doc = _metrics_doc(sc, runs, radius)
         (args.out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
         if args.plot:
             from .plot import plot_run

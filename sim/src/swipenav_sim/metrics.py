@@ -7,13 +7,18 @@
   (2); None if it never does.
 * reached_goal: whether it did.
 * min_clearance_m: smallest distance from the robot's centre (true pose) to
-  the surface of any obstacle (circle or axis-aligned box) while that
-  obstacle is in the robot's table (obstacles added or removed by the
-  timeline count only for their time span); 0 when the centre is inside an
-  obstacle; None without obstacles. The
-  robot is treated as a point here: ``robot_radius_m`` (an argument, default
-  0) is subtracted when given, so "touches the square" is
-  min_clearance_m <= robot_radius_m.
+  the surface of any obstacle footprint (circle or axis-aligned box) while
+  that obstacle is in the robot's table (obstacles added or removed by the
+  timeline count only for their time span), minus ``robot_radius_m``: the
+  body clearance for a body of that radius (the centre's clearance for the
+  default 0); the centre's distance is 0 inside an obstacle; None without
+  obstacles. ``body_radius_m(scenario)`` is the radius to pass: the
+  scenario's [robot] body_radius, else the firmware default 0.20 m (paper
+  mode plans for a point, but its body is as big).
+* body_contact: min_clearance_m <= 0 (the body touched a footprint).
+* reported_unreachable: the robot reported state unreachable (5) at some
+  point; unreachable_reason: its Status.unreachable_reason then
+  ("goal_in_obstacle", "no_path", "no_progress"), time_unreachable_s: when.
 * final_error_m: distance from the last true position to the goal (the goal
   in force at the end of the run).
 """
@@ -26,8 +31,17 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .scenario import Obstacle, ObstacleInterval
-from .trace import STATE_GOAL_REACHED, Trace
+from .scenario import NAV_DEFAULTS, Obstacle, ObstacleInterval, Scenario
+from .trace import STATE_GOAL_REACHED, STATE_UNREACHABLE, Trace
+
+UNREACHABLE_REASONS = {0: "none", 1: "goal_in_obstacle", 2: "no_path", 3: "no_progress"}
+
+
+def body_radius_m(sc: Scenario) -> float:
+    """The body radius clearance is measured for: [robot] body_radius, else
+    the firmware's default (docs/navigation.md)."""
+    r = sc.robot.body_radius
+    return float(NAV_DEFAULTS["body_radius"] if r is None else r)
 
 
 @dataclass(frozen=True)
@@ -38,9 +52,16 @@ class RunMetrics:
     min_clearance_m: float | None
     final_error_m: float
     robot_radius_m: float
+    reported_unreachable: bool = False
+    unreachable_reason: str | None = None
+    time_unreachable_s: float | None = None
 
-    def as_dict(self) -> dict[str, float | bool | None]:
-        return asdict(self)
+    @property
+    def body_contact(self) -> bool:
+        return self.min_clearance_m is not None and self.min_clearance_m <= 0.0
+
+    def as_dict(self) -> dict[str, float | bool | str | None]:
+        return {**asdict(self), "body_contact": self.body_contact}
 
 
 def distance_to_obstacle(obst: Obstacle, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -82,8 +103,16 @@ def compute_metrics(trace: Trace, obstacles: Iterable[Obstacle | ObstacleInterva
             d = float(np.min(distance_to_obstacle(ob, x, y))) - robot_radius_m
         clear = d if clear is None else min(clear, d)
     final = math.hypot(float(x[-1]) - goal[0], float(y[-1]) - goal[1])
+    unreach = np.nonzero(state == STATE_UNREACHABLE)[0]
+    reason = t_unreach = None
+    if len(unreach):
+        code = int(trace.col("unreachable_reason")[unreach[0]])
+        reason = UNREACHABLE_REASONS.get(code, f"code {code}")
+        t_unreach = float(t[unreach[0]])
     return RunMetrics(path_length_m=path_length(x, y), time_to_goal_s=t_goal, reached_goal=t_goal is not None,
-                      min_clearance_m=clear, final_error_m=final, robot_radius_m=robot_radius_m)
+                      min_clearance_m=clear, final_error_m=final, robot_radius_m=robot_radius_m,
+                      reported_unreachable=bool(len(unreach)), unreachable_reason=reason,
+                      time_unreachable_s=t_unreach)
 
 
 def polyline_distance(px: np.ndarray, py: np.ndarray, lx: np.ndarray, ly: np.ndarray) -> np.ndarray:

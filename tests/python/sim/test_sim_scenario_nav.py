@@ -5,13 +5,20 @@ frames in the documented place; bad values give 'FILE: key: problem'."""
 from __future__ import annotations
 
 import copy
+import json
+from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from swipenav_host import protocol
 from swipenav_sim import scenario as S
+from swipenav_sim.cli import main as cli_main
+from swipenav_sim.engines import DEFAULT_SIL
 from swipenav_sim.errors import ScenarioError
+from swipenav_sim.metrics import body_radius_m, compute_metrics
+from swipenav_sim.trace import COL, COLUMNS, Trace
 
 BASE: dict[str, Any] = {
     "name": "nav",
@@ -123,3 +130,54 @@ def test_nav_cross_checks_follow_the_robots_time_order_not_the_files() -> None:
     ok = [{"t": 2.0, "nav": {"clearance_margin": 0.1}}, {"t": 1.0, "nav": {"clearance_target": 0.3}}]
     sc = S.parse_scenario(doc(robot=None, timeline=ok), "s")
     assert [e.t for e in sc.timeline] == [1.0, 2.0]
+
+
+# ---------------------------------------------------------------- metrics
+
+def _trace(xs: list[float], states: list[int], reasons: list[int] | None = None) -> Trace:
+    data = np.zeros((len(xs), len(COLUMNS)))
+    data[:, COL["t_s"]] = np.arange(len(xs)) * 0.5
+    data[:, COL["x_true_m"]] = xs
+    data[:, COL["state"]] = states
+    if reasons is not None:
+        data[:, COL["unreachable_reason"]] = reasons
+    return Trace(data)
+
+
+def test_body_radius_is_the_robot_tables_else_the_firmware_default() -> None:
+    assert body_radius_m(S.parse_scenario(doc(), "s")) == pytest.approx(0.25)
+    assert body_radius_m(S.parse_scenario(doc(robot=None), "s")) == pytest.approx(0.20)
+    assert body_radius_m(S.parse_scenario(doc(robot=None, follow_mode="paper"), "s")) == pytest.approx(0.20)
+
+
+def test_body_clearance_and_contact_are_measured_to_the_footprint_minus_the_radius() -> None:
+    wall = S.Obstacle("box", 3.0, 0.0, 0.5, 1.0)  # face at x = 2.5
+    tr = _trace([0.0, 1.0, 2.2], [1, 1, 1])
+    m = compute_metrics(tr, [wall], (5.0, 0.0), robot_radius_m=0.2)
+    assert m.min_clearance_m == pytest.approx(0.1) and not m.body_contact
+    m = compute_metrics(_trace([0.0, 2.35], [1, 1]), [wall], (5.0, 0.0), robot_radius_m=0.2)
+    assert m.min_clearance_m == pytest.approx(-0.05) and m.body_contact
+    assert m.as_dict()["body_contact"] is True
+
+
+def test_reported_unreachable_and_its_reason_come_from_the_trace() -> None:
+    m = compute_metrics(_trace([0, 0.5, 0.6, 0.6], [1, 1, 5, 5], [0, 0, 2, 2]), [], (5.0, 0.0))
+    assert m.reported_unreachable and m.unreachable_reason == "no_path" and m.time_unreachable_s == 1.0
+    m = compute_metrics(_trace([0, 0.5], [1, 2]), [], (0.5, 0.0))
+    assert not m.reported_unreachable and m.unreachable_reason is None
+
+
+def test_cli_run_reports_body_clearance_by_default_and_honours_robot_radius(tmp_path: Path) -> None:
+    if not DEFAULT_SIL.is_file():
+        pytest.skip("SIL not built")
+    scen = tmp_path / "s.toml"
+    scen.write_text('name = "s"\nduration_s = 1.0\n[goal]\nx = 5.0\ny = 0.0\n[robot]\nbody_radius = 0.3\n'
+                    '[[obstacles]]\nshape = "circle"\nx = 0.0\ny = 1.0\nradius = 0.2\n')
+    out = tmp_path / "o"
+    assert cli_main(["run", str(scen), "-o", str(out)]) == 0
+    body = json.loads((out / "metrics.json").read_text())["engines"]["sil"]
+    assert cli_main(["run", str(scen), "-o", str(out), "--robot-radius", "0"]) == 0
+    centre = json.loads((out / "metrics.json").read_text())["engines"]["sil"]
+    assert body["robot_radius_m"] == 0.3 and centre["robot_radius_m"] == 0.0
+    assert body["min_clearance_m"] == pytest.approx(centre["min_clearance_m"] - 0.3)
+    assert cli_main(["run", str(scen), "-o", str(out), "--robot-radius", "-1"]) == 2
