@@ -3,7 +3,8 @@
 Every frame is encoded with cantools from the project's DBC (protocol.encode)
 and checked against the DBC's [min|max] ranges before it is sent. After a
 command, robotctl listens briefly (--wait) for the node's CommandReject and
-Status: a reject is printed with its reason and the exit status is 1.
+Status (NavStatus after `nav`): a reject is printed with its reason and the
+rejected signal by their DBC names, and the exit status is 1.
 """
 
 from __future__ import annotations
@@ -33,7 +34,10 @@ Send swipenav commands to a robot node and watch its telemetry.
   robotctl obstacle set 1 circle 1 -1 0.3
   robotctl obstacle remove 1 | robotctl obstacle clear
   robotctl weights --w-o 0.2 [--w-g 40]   eq. (10) weights
-  robotctl start [--mode paper|practical|keep] | stop | reset
+  robotctl start [--mode paper|practical|robust|auto|keep] | stop | reset
+  robotctl nav --body-radius 0.2 --margin 0.05 --target 0.1 --w-o-bounds 0.2 5
+                                          navigation parameters (SetNavParams; only those given change)
+  robotctl status [--timeout S]           one Status and one NavStatus, summarised
   robotctl heartbeat --count 20           operator heartbeats at --rate Hz
   robotctl monitor [--json] [--duration S] decoded live telemetry
   robotctl dbc --node 3 -o node3.dbc      the DBC with node 3's frame ids
@@ -71,6 +75,34 @@ def _index(text: str) -> int:
 
 coord = _number("coordinate", -30.0, 30.0, " m")
 half = _number("size", 0.0, 4.0, " m")
+
+
+def _dbc_number(message: str, signal: str, flag: str, unit: str = "") -> Callable[[str], float]:
+    """A number in the DBC's [min|max] of message.signal, named by its flag."""
+    sig = protocol.message(message).get_signal_by_name(signal)
+    assert sig.minimum is not None and sig.maximum is not None
+    return _number(flag, float(sig.minimum), float(sig.maximum), unit)
+
+
+def _on_resolution(message: str, signal: str, value: float) -> float:
+    """value rounded to the signal's DBC resolution (what the robot receives)."""
+    scale = float(protocol.message(message).get_signal_by_name(signal).scale)
+    q = round(round(value / scale) * scale, 6)
+    if abs(q - value) > 1e-9:
+        log.warning("%s %g: sent as %g (the DBC's resolution is %g)", signal, value, q, scale)
+    return q
+
+
+def follow_modes() -> dict[str, int]:
+    """Command.follow_mode's names and values, from the DBC's value table."""
+    choices = protocol.message("Command").get_signal_by_name("follow_mode").choices or {}
+    return {str(name): int(value) for value, name in choices.items()}
+
+
+# SetNavParams: flag -> (signal, set_ bit); w_o bounds go together.
+NAV_FIELDS = {"body_radius": ("body_radius", "set_body_radius"),
+              "margin": ("clearance_margin", "set_clearance_margin"),
+              "target": ("clearance_target", "set_clearance_target")}
 
 
 def build_parser() -> ArgParser:
@@ -114,9 +146,34 @@ def build_parser() -> ArgParser:
     p.add_argument("--w-g", type=_number("w_g", 0.01, 500.0), metavar="W", help="attractive weight w_g, 0.01..500")
 
     p = sub.add_parser("start", help="start driving to the goal (Command start)",
-                       description="Command start, with the follow mode: paper (v = K_q, eq. 16), practical (slow "
-                                   "down near the goal) or keep (the current one).")
-    p.add_argument("--mode", choices=("keep", "paper", "practical"), default="keep", help="follow mode (default keep)")
+                       description="Command start, with the follow mode (docs/navigation.md): paper (v = K_q, "
+                                   "eq. 16, the paper's point robot), practical (slow down near the goal), robust "
+                                   "(body radius, bounded repulsion, guide path, local-minimum escape, unreachable "
+                                   "goals reported), auto (robust, and the robot sets w_o within its bounds to "
+                                   "hold the clearance target) or keep (the current one).")
+    p.add_argument("--mode", choices=tuple(follow_modes()), default="keep", help="follow mode (default keep)")
+
+    nav_msg = "SetNavParams"
+    p = sub.add_parser("nav", help="set navigation parameters (SetNavParams)",
+                       description="SetNavParams: only the parameters given change (their set_ bits are 1). "
+                                   "Ranges are the DBC's; after the change clearance margin <= clearance target "
+                                   "and w_o_min <= w_o_max must hold: robotctl checks what it is given, the robot "
+                                   "checks the rest against its current values and rejects with out_of_range.")
+    p.add_argument("--body-radius", type=_dbc_number(nav_msg, "body_radius", "--body-radius", " m"), metavar="M",
+                   help="radius of the circle containing the body, m (0.05..1); distances are measured to it")
+    p.add_argument("--margin", type=_dbc_number(nav_msg, "clearance_margin", "--margin", " m"), metavar="M",
+                   help="clearance floor, m (0..0.5): the body never comes closer, in every mode")
+    p.add_argument("--target", type=_dbc_number(nav_msg, "clearance_target", "--target", " m"), metavar="M",
+                   help="clearance target, m (0..2): auto holds it, robust's guide path prefers it")
+    bound = _dbc_number(nav_msg, "w_o_min", "--w-o-bounds")
+    p.add_argument("--w-o-bounds", type=bound, nargs=2, metavar=("MIN", "MAX"),
+                   help="auto mode's bounds for w_o, 0..50 in steps of 0.05, MIN <= MAX")
+
+    p = sub.add_parser("status", help="print one Status and one NavStatus of the node, summarised",
+                       description="Listen for the node's Status (10 Hz) and NavStatus (10 Hz, robust/auto "
+                                   "firmware) and print both. Exit status 1 when no Status arrives.")
+    p.add_argument("--timeout", type=positive_float, default=1.0, metavar="S",
+                   help="listen at most S seconds (default 1)")
     sub.add_parser("stop", help="stop (Command stop)", description="Command stop.")
     sub.add_parser("reset", help="stop, pose to 0, weights to defaults, faults cleared (Command reset)",
                    description="Command reset: stop, pose to 0, weights to defaults, faults cleared.")
@@ -180,12 +237,40 @@ def _frames(args: argparse.Namespace, node: int) -> list[can.Message]:
             "w_g": args.w_g if args.w_g is not None else 0.01,
             "set_w_o": int(args.w_o is not None), "set_w_g": int(args.w_g is not None)})]
     if c == "start":
-        return [protocol.encode(node, "Command", {"command": 1, "follow_mode": {"keep": 0, "paper": 1, "practical": 2}[args.mode]})]
+        return [protocol.encode(node, "Command", {"command": 1, "follow_mode": follow_modes()[args.mode]})]
+    if c == "nav":
+        return [protocol.encode(node, "SetNavParams", nav_signals(args))]
     if c == "stop":
         return [protocol.encode(node, "Command", {"command": 2, "follow_mode": 0})]
     if c == "reset":
         return [protocol.encode(node, "Command", {"command": 3, "follow_mode": 0})]
     raise AssertionError(c)
+
+
+def nav_signals(args: argparse.Namespace) -> dict[str, Any]:
+    """SetNavParams signals for the given flags: the given values on the DBC's
+    resolution with their set_ bits; the others at the signal's minimum (in
+    range, ignored by the robot). The cross-field rules of the DBC comment are
+    checked where both sides are given."""
+    msg = protocol.message("SetNavParams")
+    out: dict[str, Any] = {}
+    for flag, (name, bit) in NAV_FIELDS.items():
+        v = getattr(args, flag)
+        out[name] = _on_resolution(msg.name, name, v) if v is not None else float(msg.get_signal_by_name(name).minimum or 0)
+        out[bit] = int(v is not None)
+    if args.w_o_bounds is not None:
+        lo, hi = (_on_resolution(msg.name, n, v) for n, v in zip(("w_o_min", "w_o_max"), args.w_o_bounds))
+        if lo > hi:
+            raise UsageError(f"--w-o-bounds {args.w_o_bounds[0]:g} {args.w_o_bounds[1]:g}: expected MIN <= MAX")
+        out.update(w_o_min=lo, w_o_max=hi, set_w_o_bounds=1)
+    else:
+        out.update(w_o_min=0.0, w_o_max=0.0, set_w_o_bounds=0)
+    if not any(out[bit] for _, bit in NAV_FIELDS.values()) and not out["set_w_o_bounds"]:
+        raise UsageError("nav: give at least one of --body-radius M, --margin M, --target M, --w-o-bounds MIN MAX")
+    if out["set_clearance_margin"] and out["set_clearance_target"] and out["clearance_margin"] > out["clearance_target"]:
+        raise UsageError(f"--margin {args.margin:g} --target {args.target:g}: expected margin <= target "
+                         "(the clearance floor cannot lie above the clearance target)")
+    return out
 
 
 def _plain(v: Any) -> Any:
@@ -194,9 +279,59 @@ def _plain(v: Any) -> Any:
     return str(v)
 
 
+def reject_names(signals: dict[str, Any]) -> tuple[str, str]:
+    """(message name, signal name) of a CommandReject, by the DBC: the signal
+    is an index in the DBC order of the rejected message, 255 none."""
+    rid, idx = int(signals["rejected_id"]), int(signals["signal"])
+    try:
+        msg = protocol.load_database().get_message_by_frame_id(rid)
+    except KeyError:
+        return f"id {rid}", "-" if idx == 255 else f"#{idx}"
+    if idx == 255:
+        return msg.name, "-"
+    return msg.name, msg.signals[idx].name if idx < len(msg.signals) else f"#{idx}"
+
+
+def describe_status(sig: dict[str, Any]) -> str:
+    state = str(sig["state"])
+    if state == "unreachable":
+        state += f" ({sig['unreachable_reason']})"
+    faults = [k[len("fault_"):] for k, v in sig.items() if k.startswith("fault_") and v]
+    hb = "ok" if sig["heartbeat_ok"] else ("lost" if sig["watchdog_armed"] else "none")
+    return (f"{state}, mode {sig['follow_mode']}, w_o {sig['w_o']:.3f}, w_g {sig['w_g']:.2f}, "
+            f"obstacles {sig['obstacle_count']}, heartbeat {hb}, rejects {sig['reject_count']}, "
+            f"faults {','.join(faults) or 'none'}")
+
+
+def describe_nav_status(sig: dict[str, Any]) -> str:
+    c = float(sig["clearance"])
+    clearance = "none within range" if c >= 65.5 else f"{c:.3f} m"
+    n, i = int(sig["waypoint_count"]), int(sig["waypoint_index"])
+    wp = f"{i + 1}/{n}" if n else "-/0"  # waypoint_index counts from 0
+    return (f"{sig['nav_state']}{' (floor active)' if sig['floor_active'] else ''}, clearance {clearance}, "
+            f"target {float(sig['clearance_target']):.3f} m, waypoint {wp}, escapes {sig['escapes']}, "
+            f"plans {sig['plans']}, body radius {float(sig['body_radius']):.3f} m")
+
+
 def _fmt(d: protocol.Decoded) -> str:
-    return f"node {d.node_id} {d.name}: " + " ".join(
+    head = f"node {d.node_id} {d.name}: "
+    if d.name == "Status":
+        return head + describe_status(d.signals)
+    if d.name == "NavStatus":
+        return head + describe_nav_status(d.signals)
+    if d.name == "CommandReject":
+        name, sig = reject_names(d.signals)
+        return head + f"{name} {d.signals['reason']} (signal {sig}, length {d.signals['length']})"
+    return head + " ".join(
         f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in d.signals.items())
+
+
+def _extra(d: protocol.Decoded) -> dict[str, Any]:
+    """JSON additions: a CommandReject's message and signal by name."""
+    if d.name != "CommandReject":
+        return {}
+    name, sig = reject_names(d.signals)
+    return {"rejected_command": name, "signal_name": sig}
 
 
 class Session:
@@ -226,7 +361,9 @@ class Session:
         except (can.CanError, OSError) as exc:
             raise BusFailure(f"CAN {describe_bus(self.kw)}: send failed: {exc}") from None
 
-    def command(self, frames: list[can.Message]) -> int:
+    def command(self, frames: list[can.Message], until: str = "Status") -> int:
+        """Sends frames, then listens --wait s for rejects of them, up to the
+        first `until` frame of the node (printed)."""
         bus = self.open()
         try:
             for f in frames:
@@ -253,18 +390,54 @@ class Session:
                 if d is None or d.node_id != self.node:
                     continue
                 if d.name == "CommandReject" and int(d.signals["rejected_id"]) in cmd_ids:
-                    rid = int(d.signals["rejected_id"])
-                    name = protocol.load_database().get_message_by_frame_id(rid).name
-                    self.emit({"event": "reject", "node": self.node, "message": name,
+                    name, sig = reject_names(d.signals)
+                    self.emit({"event": "reject", "node": self.node, "message": name, "signal_name": sig,
                                **{k: _plain(v) for k, v in d.signals.items()}},
                               f"REJECTED by node {self.node}: {name}: reason {d.signals['reason']} "
-                              f"(signal {d.signals['signal']}, length {d.signals['length']})")
+                              f"(signal {sig}, length {d.signals['length']})")
                     status = 1
-                elif d.name == "Status":
-                    self.emit({"event": "status", "node": self.node, "signals": {k: _plain(v) for k, v in d.signals.items()}},
-                              _fmt(d))
+                elif d.name == until:
+                    self.emit({"event": until.lower(), "node": self.node,
+                               "signals": {k: _plain(v) for k, v in d.signals.items()}}, _fmt(d))
                     break
             return status
+        finally:
+            bus.shutdown()
+
+    def status(self) -> int:
+        """One Status and one NavStatus of the node (NavStatus may be absent:
+        a firmware without the robust/auto modes sends none)."""
+        bus = self.open()
+        try:
+            seen: dict[str, protocol.Decoded] = {}
+            end = time.monotonic() + self.args.timeout
+            while len(seen) < 2:
+                left = end - time.monotonic()
+                if left <= 0:
+                    break
+                try:
+                    msg = bus.recv(timeout=left)
+                except (can.CanError, OSError) as exc:
+                    raise BusFailure(f"CAN {describe_bus(self.kw)}: receive failed: {exc}") from None
+                if msg is None:
+                    break
+                try:
+                    d = protocol.decode(msg, decode_choices=True)
+                except protocol.ProtocolError as exc:
+                    log.warning("%s", exc)
+                    continue
+                if d is not None and d.node_id == self.node and d.name in ("Status", "NavStatus"):
+                    if d.name not in seen:
+                        seen[d.name] = d
+                        self.emit({"event": d.name.lower(), "node": self.node,
+                                   "signals": {k: _plain(v) for k, v in d.signals.items()}}, _fmt(d))
+            if "Status" not in seen:
+                log.error("no Status from node %d within %g s", self.node, self.args.timeout)
+                return 1
+            if "NavStatus" not in seen:
+                log.warning("no NavStatus from node %d within %g s (a firmware without the robust/auto modes "
+                            "sends none)", self.node, self.args.timeout)
+            return 0
         finally:
             bus.shutdown()
 
@@ -317,7 +490,7 @@ class Session:
                 if wanted is not None and d.name not in wanted:
                     continue
                 self.emit({"t": round(msg.timestamp, 6), "node": d.node_id, "message": d.name,
-                           "signals": {k: _plain(v) for k, v in d.signals.items()}},
+                           "signals": {k: _plain(v) for k, v in d.signals.items()}, **_extra(d)},
                           f"{msg.timestamp:.3f} {_fmt(d)}")
                 n += 1
                 if a.count and n >= a.count:
@@ -354,7 +527,9 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., can.BusABC
             if args.count < 0:
                 raise UsageError(f"--count {args.count}: expected an integer >= 0")
             return s.monitor()
-        return s.command(_frames(args, s.node))
+        if args.cmd == "status":
+            return s.status()
+        return s.command(_frames(args, s.node), until="NavStatus" if args.cmd == "nav" else "Status")
     except (UsageError, protocol.ProtocolError) as exc:
         ap.fail(str(exc))
     except BusFailure as exc:
