@@ -58,7 +58,8 @@ class CanLink:
                  heartbeat_hz: float = 10.0, reconnect_initial: float = 0.5, reconnect_max: float = 5.0,
                  w_g_placeholder: float = 40.0,
                  bus_factory: Callable[..., can.BusABC] | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 observer: Callable[[can.Message, Optional[protocol.Decoded]], None] | None = None) -> None:
         self.node = protocol.check_node_id(node)
         self.bus_kwargs = dict(bus_kwargs)
         self.heartbeat_period = 1.0 / heartbeat_hz
@@ -84,6 +85,9 @@ class CanLink:
         self.heartbeats_sent = 0
         self.last_status: Optional[dict[str, Any]] = None
         self._status_w_o: Optional[float] = None
+        # the operator console: every frame of the node (any sender), decoded,
+        # called in the Notifier's thread; with it the receive filters widen
+        self.observer = observer
 
     # ------------------------------------------------------------------ state
     @property
@@ -111,7 +115,12 @@ class CanLink:
     def receive_filters(self) -> list[dict[str, Any]]:
         """The daemon reads only its node's Status and CommandReject: kernel
         filters (SocketCAN) keep every other frame of a busy bus out of the
-        process; other interfaces filter in python-can."""
+        process; other interfaces filter in python-can. With an observer (the
+        console) every frame of the node passes: its Pose, NavStatus and the
+        goal and obstacles that others (robotctl) send it."""
+        if self.observer is not None:
+            return [{"can_id": protocol.can_id(self.node, 0), "can_mask": 0x7FF & ~protocol.COMMAND_ID_MASK,
+                     "extended": False}]
         return [{"can_id": protocol.can_id(self.node, protocol.message(name).frame_id),
                  "can_mask": 0x7FF, "extended": False} for name in ("Status", "CommandReject")]
 
@@ -267,6 +276,11 @@ class CanLink:
             return
         if d is None or d.node_id != self.node:
             return
+        if self.observer is not None:
+            try:
+                self.observer(msg, d)
+            except Exception:  # noqa: BLE001 - the console must never break the link
+                log.exception("console observer failed")
         now = self._clock()
         if d.name == "Status":
             sig = {k: (str(v) if not isinstance(v, (int, float)) else v) for k, v in d.signals.items()}

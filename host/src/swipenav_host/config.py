@@ -147,12 +147,24 @@ class CanConfig:
 
 
 @dataclass
+class ConsoleConfig:
+    """The operator console (a web page served by the daemon); --console overrides."""
+
+    #: [HOST:]PORT to serve it on, e.g. "8080" (host 127.0.0.1) or
+    #: "0.0.0.0:8080" (every interface: a warning is logged); "": no console.
+    listen: str = ""
+    #: Most camera pictures per second sent to a browser (fewer when it is slow).
+    max_fps: float = 15.0
+
+
+@dataclass
 class DaemonConfig:
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     swipe: SwipeConfig = field(default_factory=SwipeConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     capture: CaptureConfig = field(default_factory=CaptureConfig)
     can: CanConfig = field(default_factory=CanConfig)
+    console: ConsoleConfig = field(default_factory=ConsoleConfig)
 
     def validate(self) -> "DaemonConfig":
         validate(self)
@@ -165,6 +177,7 @@ SECTIONS: dict[str, type] = {
     "policy": PolicyConfig,
     "capture": CaptureConfig,
     "can": CanConfig,
+    "console": ConsoleConfig,
 }
 
 
@@ -292,6 +305,14 @@ def validate(cfg: DaemonConfig) -> DaemonConfig:
     _check(n.reconnect_max >= n.reconnect_initial, "can.reconnect_max", n.reconnect_max,
            f"a duration >= can.reconnect_initial ({n.reconnect_initial})")
     _check(0.01 <= n.w_g_placeholder <= 500, "can.w_g_placeholder", n.w_g_placeholder, "a number 0.01..500 (the DBC's w_g range)")
+    if cfg.console.listen:
+        from .console import parse_address
+
+        try:
+            parse_address(cfg.console.listen)
+        except ValueError as exc:
+            raise ConfigError(f"console.listen = {exc}") from None
+    _check(0.5 <= cfg.console.max_fps <= 60, "console.max_fps", cfg.console.max_fps, "a rate 0.5..60 (pictures per second)")
     return cfg
 
 
@@ -324,4 +345,5 @@ def copy(cfg: DaemonConfig) -> DaemonConfig:
         policy=dataclasses.replace(cfg.policy),
         capture=dataclasses.replace(cfg.capture),
         can=dataclasses.replace(cfg.can),
+        console=dataclasses.replace(cfg.console),
     )

@@ -26,6 +26,7 @@ from .capture import CameraSource, CameraUnavailable, VideoError, VideoFileSourc
 from .cli import (CAN_HELP, ArgParser, UsageError, add_can_arguments, bus_kwargs, nonneg_float,
                   positive_float, quiet_opencv, setup_logging)
 from .config import ConfigError, DaemonConfig
+from .console import ConsoleError
 from .detection import Candidate, PenDetector
 from .overlay import Overlay, display_available
 from .policy import WoPolicy
@@ -57,8 +58,11 @@ class JsonOut:
         self.enabled = enabled
         self.stream = stream or sys.stdout
         self._lock = threading.Lock()
+        self.tap: Optional[Callable[[dict[str, Any]], None]] = None  # the console sees every event
 
     def emit(self, obj: dict[str, Any]) -> None:
+        if self.tap is not None:
+            self.tap(obj)
         if not self.enabled:
             return
         with self._lock:
@@ -82,8 +86,9 @@ class Daemon:
     def __init__(self, cfg: DaemonConfig, *, source: Any, out: JsonOut, link: Optional[CanLink],
                  realtime: bool = False, preview: bool = False, record: Optional[str] = None,
                  record_overlay: Optional[str] = None, linger: float = 0.0, exit_on_end: bool = True,
-                 max_frames: int = 0, stop: Optional[threading.Event] = None) -> None:
+                 max_frames: int = 0, stop: Optional[threading.Event] = None, console: Any = None) -> None:
         self.cfg = cfg
+        self.console = console  # console.ConsoleState: told of every frame
         self.source = source
         self.out = out
         self.link = link
@@ -186,6 +191,8 @@ class Daemon:
                     self.pipeline = Pipeline(self.cfg, frame.shape[1])
                 for ev in self.pipeline.process(self.frame_index, self.t, frame):
                     self._on_swipe(ev)
+                if self.console is not None:
+                    self.console.frame(self.frame_index, self.t, frame, self.pipeline)
                 self._service_link()
                 self.result.frames += 1
                 if self.record_path:
@@ -277,7 +284,13 @@ def build_parser() -> ArgParser:
                          "index and frame time) and for robot reports")
     ap.add_argument("--preview", action="store_true",
                     help="show a window with the mask, the tracked pen and the swipes (needs a display and "
-                         "an OpenCV with GUI; without one a warning is logged and the run goes on); q quits")
+                         "an OpenCV with GUI; without one a warning is logged and the run goes on; --console "
+                         "works with the headless OpenCV); q quits")
+    ap.add_argument("--console", metavar="[HOST:]PORT", type=console_address,
+                    help="serve the operator console, a web page with the camera picture, w_o requested and "
+                         "applied, the robot's status and a map, on HOST:PORT (default host 127.0.0.1; "
+                         "0.0.0.0 or another non-loopback host only when given, with a warning); "
+                         "JSON at /api/state (default console.listen of the config: none)")
     ap.add_argument("--record", metavar="FILE", help="also write the captured frames to FILE (MJPG .avi), "
                                                      "replayable with --video")
     ap.add_argument("--record-overlay", metavar="FILE", help="write the preview picture to FILE (MJPG .avi)")
@@ -305,8 +318,22 @@ def build_parser() -> ArgParser:
     return ap
 
 
+def console_address(text: str) -> str:
+    import argparse
+
+    from .console import parse_address
+
+    try:
+        parse_address(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def effective_config(args: Any) -> DaemonConfig:
     cfg = config_mod.load(args.config)
+    if args.console is not None:
+        cfg.console.listen = args.console
     if args.camera is not None:
         cfg.capture.camera = args.camera
     if args.mirror:
@@ -337,11 +364,13 @@ def effective_config(args: Any) -> DaemonConfig:
     return config_mod.validate(cfg)
 
 
-def make_link(cfg: DaemonConfig, bus_factory: Callable[..., Any] | None = None) -> CanLink:
+def make_link(cfg: DaemonConfig, bus_factory: Callable[..., Any] | None = None,
+              observer: Callable[..., None] | None = None) -> CanLink:
     c = cfg.can
     return CanLink(c.node, bus_kwargs(c.interface, c.channel, c.bitrate),
                    heartbeat_hz=c.heartbeat_hz, reconnect_initial=c.reconnect_initial,
-                   reconnect_max=c.reconnect_max, w_g_placeholder=c.w_g_placeholder, bus_factory=bus_factory)
+                   reconnect_max=c.reconnect_max, w_g_placeholder=c.w_g_placeholder, bus_factory=bus_factory,
+                   observer=observer)
 
 
 def main(argv: list[str] | None = None, *, bus_factory: Callable[..., Any] | None = None,
@@ -390,13 +419,27 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., Any] | Non
         out = JsonOut(args.json, stdout)
         if isinstance(source, CameraSource):
             source.on_outage = lambda msg: out.emit({"event": "camera", "message": msg})
-        link = None if args.dry_run else make_link(cfg, bus_factory)
+        console, server = None, None
+        if cfg.console.listen:
+            from .console import ConsoleServer, ConsoleState, parse_address
+
+            console = ConsoleState(node=cfg.can.node, dry_run=args.dry_run, mirror=cfg.capture.mirror,
+                                   live=not args.video)
+            out.tap = console.event
+            server = ConsoleServer(console, *parse_address(cfg.console.listen), max_fps=cfg.console.max_fps)
+            server.start()
+        link = None if args.dry_run else make_link(cfg, bus_factory, console.can_frame if console else None)
         daemon = Daemon(cfg, source=source, out=out, link=link, realtime=bool(args.video) and not args.fast,
                         preview=preview, record=args.record, record_overlay=args.record_overlay,
-                        linger=args.linger, exit_on_end=args.exit_on_end, max_frames=args.max_frames, stop=stop)
-        daemon.run()
+                        linger=args.linger, exit_on_end=args.exit_on_end, max_frames=args.max_frames, stop=stop,
+                        console=console)
+        try:
+            daemon.run()
+        finally:
+            if server is not None:
+                server.stop()
         return 0
-    except (ConfigError, UsageError, VideoError) as exc:
+    except (ConfigError, UsageError, VideoError, ConsoleError) as exc:
         ap.fail(str(exc))
     except CameraUnavailable as exc:
         log.error("%s", exc)

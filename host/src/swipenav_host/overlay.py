@@ -63,5 +63,6 @@ def display_available() -> tuple[bool, str]:
     try:
         cv2.namedWindow("swipenav preview", cv2.WINDOW_NORMAL)
     except cv2.error:
-        return False, "this OpenCV has no GUI (opencv-python-headless); install opencv-python for --preview"
+        return False, ("this OpenCV has no GUI (opencv-python-headless); use --console [HOST:]PORT and a browser "
+                      "instead, or install opencv-python for --preview")
     return True, ""
