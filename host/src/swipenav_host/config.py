@@ -158,6 +158,19 @@ class ConsoleConfig:
 
 
 @dataclass
+class RecordConfig:
+    """The MCAP session recording (swipenav_host.recording); --record-session overrides."""
+
+    #: MCAP file to record the session to (camera, detections, swipes, every
+    #: CAN frame, pose, map); "": no recording.
+    session: str = ""
+    #: Most camera frames per second of frame time put in it (JPEG), and
+    #: their JPEG quality 1..100.
+    image_hz: float = 10.0
+    jpeg_quality: int = 80
+
+
+@dataclass
 class DaemonConfig:
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     swipe: SwipeConfig = field(default_factory=SwipeConfig)
@@ -165,6 +178,7 @@ class DaemonConfig:
     capture: CaptureConfig = field(default_factory=CaptureConfig)
     can: CanConfig = field(default_factory=CanConfig)
     console: ConsoleConfig = field(default_factory=ConsoleConfig)
+    record: RecordConfig = field(default_factory=RecordConfig)
 
     def validate(self) -> "DaemonConfig":
         validate(self)
@@ -178,6 +192,7 @@ SECTIONS: dict[str, type] = {
     "capture": CaptureConfig,
     "can": CanConfig,
     "console": ConsoleConfig,
+    "record": RecordConfig,
 }
 
 
@@ -313,6 +328,10 @@ def validate(cfg: DaemonConfig) -> DaemonConfig:
         except ValueError as exc:
             raise ConfigError(f"console.listen = {exc}") from None
     _check(0.5 <= cfg.console.max_fps <= 60, "console.max_fps", cfg.console.max_fps, "a rate 0.5..60 (pictures per second)")
+    r = cfg.record
+    _check(r.session == "" or r.session.endswith(".mcap"), "record.session", r.session, 'a path ending in .mcap, or ""')
+    _check(0 <= r.image_hz <= 120, "record.image_hz", r.image_hz, "a rate 0..120 (camera frames per second, 0: none)")
+    _check(1 <= r.jpeg_quality <= 100, "record.jpeg_quality", r.jpeg_quality, "an integer 1..100")
     return cfg
 
 
@@ -346,4 +365,5 @@ def copy(cfg: DaemonConfig) -> DaemonConfig:
         capture=dataclasses.replace(cfg.capture),
         can=dataclasses.replace(cfg.can),
         console=dataclasses.replace(cfg.console),
+        record=dataclasses.replace(cfg.record),
     )

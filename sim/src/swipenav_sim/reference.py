@@ -57,8 +57,10 @@ from swipenav_host import protocol
 
 from .errors import SimInputError
 from .params import DEFAULT_CONFIG_HEADER, HeaderDefines, PlantParams, parse_header_defines
+from . import reference_nav as nav
 from .scenario import TimedFrame
-from .trace import COLUMNS, STATE_FAULT, STATE_GOAL_REACHED, STATE_IDLE, STATE_RUNNING, STATE_STOPPED, Trace
+from .trace import (COLUMNS, STATE_FAULT, STATE_GOAL_REACHED, STATE_IDLE, STATE_RUNNING, STATE_STOPPED,
+                    STATE_UNREACHABLE, Trace)
 
 TWO_PI = 2.0 * math.pi
 DT = 1e-3
@@ -88,6 +90,16 @@ CONFIG_DEFINES: dict[str, str] = {
     "stall_speed": "ROBOT_STALL_SPEED_RADPS",
 }
 ODOMETRY_DEFINES: dict[str, str] = {"speed_window": "ODOMETRY_SPEED_WINDOW"}
+# Navigation defaults (docs/navigation.md section 1) -> robot_config.h macro,
+# with the spec's value (Q16.16 of ROBOT_FX_RATIO(num, den)) for a header
+# that does not define it yet.
+NAV_DEFINES: dict[str, tuple[str, int]] = {
+    "body_radius_fx": ("ROBOT_CFG_BODY_RADIUS_M", nav.fx_ratio(20, 100)),
+    "clearance_margin_fx": ("ROBOT_CFG_CLEARANCE_MARGIN_M", nav.fx_ratio(5, 100)),
+    "clearance_target_fx": ("ROBOT_CFG_CLEARANCE_TARGET_M", nav.fx_ratio(10, 100)),
+    "w_o_min_fx": ("ROBOT_CFG_AUTO_W_O_MIN", nav.fx_ratio(2, 10)),
+    "w_o_max_fx": ("ROBOT_CFG_AUTO_W_O_MAX", nav.fx_ratio(5, 1)),
+}
 
 
 @dataclass(frozen=True)
@@ -121,6 +133,16 @@ class FirmwareConfig:
     stall_speed: float
     speed_window: int
     d_min: float  # planner distance floor [m] (PLANNER_MIN_DISTANCE_M, planner.h)
+    # navigation defaults, Q16.16 (docs/navigation.md section 1)
+    body_radius_fx: int = NAV_DEFINES["body_radius_fx"][1]
+    clearance_margin_fx: int = NAV_DEFINES["clearance_margin_fx"][1]
+    clearance_target_fx: int = NAV_DEFINES["clearance_target_fx"][1]
+    w_o_min_fx: int = NAV_DEFINES["w_o_min_fx"][1]
+    w_o_max_fx: int = NAV_DEFINES["w_o_max_fx"][1]
+
+    def nav_params(self) -> nav.NavParams:
+        return nav.NavParams(self.body_radius_fx, self.clearance_margin_fx, self.clearance_target_fx,
+                             self.w_o_min_fx, self.w_o_max_fx)
 
     @classmethod
     def from_header(cls, path: str | Path = DEFAULT_CONFIG_HEADER) -> "FirmwareConfig":
@@ -132,12 +154,23 @@ class FirmwareConfig:
             defs: HeaderDefines = parse_header_defines(header)
             for attr, macro in names.items():
                 vals[attr] = defs.get(macro).fx
+        defs = parse_header_defines(p)
+        nav_vals: dict[str, int] = {}
+        for attr, (macro, default) in NAV_DEFINES.items():
+            if macro in defs.values or macro in defs.unparsed:  # absent: the spec's default
+                hv = defs.get(macro)
+                if not hv.fixed_point or hv.raw is None:
+                    raise SimInputError(f"{p}: {macro}: expected a fixed-point value (ROBOT_FX_RATIO), "
+                                        f"got {hv.text!r}")
+                nav_vals[attr] = hv.raw
+            else:
+                nav_vals[attr] = default
         # planner.h writes its distance floor as a raw Q16.16 count: ((fx_t)66)
         vals["d_min"] = parse_header_defines(p.parent / "planner.h").get("PLANNER_MIN_DISTANCE_M").value / 65536.0
         ints = ("planner_divider", "default_follow_mode", "counts_per_rev", "speed_window", "heartbeat_timeout_ms",
                 "stall_ms")
         kw = {k: (int(v) if k in ints else v) for k, v in vals.items()}
-        return cls(**kw)  # type: ignore[arg-type]
+        return cls(**kw, **nav_vals)  # type: ignore[arg-type]
 
 
 # ---------------------------------------------------------------- plant
@@ -376,12 +409,17 @@ class RobotModel:
         self.staged_w_g: float | None = None
         self.staged_w_o: float | None = None
         self.goal: tuple[float, float] | None = None
+        self.goal_fx: tuple[int, int] = (0, 0)
         self.obstacles: dict[int, Obst] = {}
-        # navigation columns of the trace (docs/navigation.md)
-        self.nav_state = 0
-        self.unreachable_reason = 0
-        self.clearance_m = 65.535
-        self.clearance_target_m = 0.0
+        self.table: dict[int, nav.TableEntry] = {}  # the same, as the firmware holds it (Q16.16)
+        # navigation (docs/navigation.md); the first four are trace columns
+        self.nav_state = nav.NAV_OFF
+        self.unreachable_reason = nav.REASON_NONE
+        self.clearance_m = nav.CLEARANCE_NONE
+        self.params = cfg.nav_params()
+        self.clearance_target_m = nav.fx_float(self.params.clearance_target)
+        self.navigator = nav.Navigator(cfg.planner_divider)
+        self.floor_active = False
         self.ref_r = self.ref_l = 0.0
         self.rejects = 0
         self.reset_requested = False  # the simulator resets odometry and PI
@@ -416,6 +454,8 @@ class RobotModel:
                     not sig.minimum - 1e-9 <= s[sig.name] <= sig.maximum + 1e-9:
                 return self._reject()
         name = dec.name
+        if name == "SetNavParams":
+            return self._on_nav_params(s)
         if name == "SetWeights":
             if not s["set_w_o"] and not s["set_w_g"]:
                 return self._reject()
@@ -425,20 +465,28 @@ class RobotModel:
                 self.staged_w_g = float(s["w_g"])
         elif name == "SetGoal":
             self.goal = (float(s["goal_x"]), float(s["goal_y"]))
+            self.goal_fx = (nav.fx_of_signal(s["goal_x"], 1000), nav.fx_of_signal(s["goal_y"], 1000))
+            self._table_changed()
         elif name == "ObstacleSet":
             if s["shape"] == 0 and s["half_y"] != 0:
                 return self._reject()
-            self.obstacles[int(s["index"])] = Obst(int(s["shape"]), float(s["x"]), float(s["y"]),
-                                                   float(s["half_x"]), float(s["half_y"]))
+            i = int(s["index"])
+            self.obstacles[i] = Obst(int(s["shape"]), float(s["x"]), float(s["y"]),
+                                     float(s["half_x"]), float(s["half_y"]))
+            self.table[i] = nav.TableEntry.from_signals(int(s["shape"]), s["x"], s["y"], s["half_x"], s["half_y"])
+            self._table_changed()
         elif name == "ObstacleRemove":
             if s["all"]:
                 if s["index"] != 0:
                     return self._reject()
                 self.obstacles.clear()
+                self.table.clear()
             elif int(s["index"]) in self.obstacles:
                 del self.obstacles[int(s["index"])]
+                del self.table[int(s["index"])]
             else:
                 return self._reject()
+            self._table_changed()
         elif name == "Command":
             c = int(s["command"])
             if c == 1:  # start
@@ -448,13 +496,22 @@ class RobotModel:
                     self.follow_mode = int(s["follow_mode"])
                 if self.state != STATE_RUNNING:
                     self.pi_reset_requested = True
-                    self.state = STATE_RUNNING
+                self.state = STATE_RUNNING
+                self.unreachable_reason = nav.REASON_NONE
+                if self.guided:
+                    self.ref_r = self.ref_l = 0.0  # hold still until the first plan (section 4)
+                    self.navigator.start()
+                    if nav.goal_in_obstacle(list(self.table.values()), self.goal_fx, self.params.body_radius,
+                                            self.params.clearance_margin):
+                        self._unreachable(nav.REASON_GOAL_IN_OBSTACLE)  # section 2, at Start
             elif c == 2:  # stop
                 self.ref_r = self.ref_l = 0.0
                 if self.state != STATE_FAULT:
                     self.state = STATE_STOPPED
+                    self.unreachable_reason = nav.REASON_NONE
             else:  # reset
                 self.state = STATE_IDLE
+                self.unreachable_reason = nav.REASON_NONE
                 self.follow_mode = self.cfg.default_follow_mode
                 self.w_g, self.w_o = self.cfg.w_g, self.cfg.w_o
                 self.staged_w_g = self.staged_w_o = None
@@ -467,6 +524,45 @@ class RobotModel:
             self.last_heartbeat_ms = self.time_ms
         return True
 
+    @property
+    def guided(self) -> bool:
+        """robust or auto: the modes with a guide path."""
+        return self.follow_mode in (nav.FOLLOW_ROBUST, nav.FOLLOW_AUTO)
+
+    def _table_changed(self) -> None:
+        # section 4: a new goal or any table change while running in robust/auto replans
+        if self.state == STATE_RUNNING and self.guided:
+            self.navigator.request = True
+
+    def _unreachable(self, reason: int) -> None:
+        self.state = STATE_UNREACHABLE
+        self.unreachable_reason = reason
+        self.nav_state = nav.NAV_UNREACHABLE
+        self.ref_r = self.ref_l = 0.0
+
+    def _on_nav_params(self, s: dict) -> bool:
+        """SetNavParams (DBC id 7): ranges were checked by the caller; then
+        nothing selected -> reject; the result must keep margin <= target and
+        w_o_min <= w_o_max (else reject); a reject changes nothing."""
+        sel_r, sel_m, sel_t, sel_w = (bool(s["set_body_radius"]), bool(s["set_clearance_margin"]),
+                                      bool(s["set_clearance_target"]), bool(s["set_w_o_bounds"]))
+        if not (sel_r or sel_m or sel_t or sel_w):
+            return self._reject()
+        p = self.params
+        new = nav.NavParams(
+            nav.fx_of_signal(s["body_radius"], 1000) if sel_r else p.body_radius,
+            nav.fx_of_signal(s["clearance_margin"], 1000) if sel_m else p.clearance_margin,
+            nav.fx_of_signal(s["clearance_target"], 1000) if sel_t else p.clearance_target,
+            nav.fx_of_signal(s["w_o_min"], 20) if sel_w else p.w_o_min,
+            nav.fx_of_signal(s["w_o_max"], 20) if sel_w else p.w_o_max)
+        if new.clearance_margin > new.clearance_target or new.w_o_min > new.w_o_max:
+            return self._reject()
+        self.params = new
+        self.clearance_target_m = nav.fx_float(new.clearance_target)
+        if sel_r or sel_m or sel_t:
+            self._table_changed()  # a new body radius / margin / target replans
+        return True
+
     def watchdog(self) -> None:
         if self.watchdog_armed and self.heartbeat_ok and \
                 self.time_ms - self.last_heartbeat_ms >= self.cfg.heartbeat_timeout_ms:
@@ -475,33 +571,76 @@ class RobotModel:
             self.staged_w_o = None
 
     def plan(self, x: float, y: float, theta: float) -> None:
-        """Planner step (eqs. 8-11) and follower step (eqs. 12-18)."""
+        """Planner step: paper/practical eqs. (8)-(18), robust/auto
+        docs/navigation.md sections 3-8; the clearance floor (section 6) in
+        every mode."""
         cfg = self.cfg
         if self.staged_w_o is not None:
             self.w_o, self.staged_w_o = self.staged_w_o, None
         if self.staged_w_g is not None:
             self.w_g, self.staged_w_g = self.staged_w_g, None
+        r_b, margin, target, w_lo, w_hi = self.params.floats()
+        table = sorted(self.table.items())
+        sensed = nav.sense([e for _, e in table], r_b, x, y)
+        self.clearance_m = sensed.clearance
+        self.floor_active = False
         if self.state != STATE_RUNNING or self.goal is None:
+            self.nav_state = nav.NAV_UNREACHABLE if self.state == STATE_UNREACHABLE else nav.NAV_OFF
             return
+        if self.guided:
+            reason = self.navigator.install()
+            if reason != nav.REASON_NONE:
+                self._unreachable(reason)
+                return
         dg = math.hypot(self.goal[0] - x, self.goal[1] - y)
         if dg < cfg.goal_tolerance:
             self.state = STATE_GOAL_REACHED
+            self.nav_state = nav.NAV_OFF
             self.ref_r = self.ref_l = 0.0
             return
+        if self.guided:
+            self._plan_guided(x, y, theta, dg, sensed, table, (r_b, margin, target, w_lo, w_hi))
+            return
+        self.nav_state = nav.NAV_OFF
         direction = planner_direction(list(self.obstacles.values()), self.goal, self.w_g, self.w_o, x, y, cfg.d_min)
         if direction is None:
             self.ref_r = self.ref_l = 0.0
             return
-        v = cfg.k_q  # eq. (16) with q = 1 (eq. 12)
+        v0 = cfg.k_q  # eq. (16) with q = 1 (eq. 12)
         if self.follow_mode == 2 and dg < cfg.slow_radius:
-            v = max(cfg.min_speed, cfg.k_q * dg / cfg.slow_radius)
+            v0 = max(cfg.min_speed, cfg.k_q * dg / cfg.slow_radius)
+        v, self.floor_active = nav.floor_speed(v0, sensed.near, theta, margin)
+        if v == 0.0 and v0 > 0.0:
+            self.nav_state = nav.NAV_FLOOR_HOLD
         phi = wrap(math.atan2(direction[1], direction[0]) - theta)  # eqs. (13)-(15), Rot(-theta)
         dv = cfg.k_phi * phi  # eq. (17)
         self.ref_r = (v + dv) / cfg.wheel_radius  # eq. (18), wheel set points [rad/s]
         self.ref_l = (v - dv) / cfg.wheel_radius
 
+    def _plan_guided(self, x: float, y: float, theta: float, dg: float, sensed: nav.Sensed,
+                     table: list[tuple[int, nav.TableEntry]], pf: tuple[float, float, float, float, float]) -> None:
+        cfg = self.cfg
+        r_b, margin, target, w_lo, w_hi = pf
+        nv = self.navigator
+        if nv.plan is None:
+            self.nav_state = nav.NAV_PLANNING  # hold still until the first plan is installed
+            self.ref_r = self.ref_l = 0.0
+        else:
+            if self.follow_mode == nav.FOLLOW_AUTO:
+                self.w_o = nav.auto_w_o(self.w_o, target, sensed.clearance, cfg.planner_divider * DT, w_lo, w_hi)
+            res = nv.follow(x, y, theta, dg, sensed, self.w_g, self.w_o, target, margin, cfg.k_q, cfg.k_phi,
+                            cfg.slow_radius, cfg.min_speed)
+            if res.unreachable != nav.REASON_NONE:
+                self._unreachable(res.unreachable)
+                return
+            self.nav_state = res.nav_state
+            self.floor_active = res.floor_active
+            self.ref_r = (res.v + res.dv) / cfg.wheel_radius  # eq. (18)
+            self.ref_l = (res.v - res.dv) / cfg.wheel_radius
+        nv.snapshot(table, (x, y), self.goal_fx, self.params)
 
-_OPERATOR_MSGS = ("SetWeights", "SetGoal", "ObstacleSet", "ObstacleRemove", "Command", "Heartbeat")
+
+_OPERATOR_MSGS = ("SetWeights", "SetGoal", "ObstacleSet", "ObstacleRemove", "Command", "Heartbeat", "SetNavParams")
 
 
 def _name_of_id(arbitration_id: int) -> str | None:
@@ -581,7 +720,8 @@ def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantPa
         odo.update(plant.encoder_counts())
         if k % cfg.planner_divider == 0:
             robot.plan(odo.x, odo.y, odo.theta)
-        if robot.state in (STATE_RUNNING, STATE_GOAL_REACHED, STATE_STOPPED):
+        # unreachable "stops" (docs/navigation.md 2, 7): braked to 0 rad/s as in goal_reached / stopped
+        if robot.state in (STATE_RUNNING, STATE_GOAL_REACHED, STATE_STOPPED, STATE_UNREACHABLE):
             u_r = pi_r.step(robot.ref_r, odo.w_r)
             u_l = pi_l.step(robot.ref_l, odo.w_l)
             slow = (abs(u_r) >= cfg.u_max and abs(odo.w_r) < cfg.stall_speed) or \

@@ -1,0 +1,609 @@
+"""Float64 reference of the navigation modes of docs/navigation.md: the body
+clearance and its floor (every mode), the guide planner (section 3), the
+robust/auto follower (section 5), the progress watchdog and escape (section
+7) and auto's w_o (section 8).
+
+Written from docs/navigation.md alone, independently of the firmware
+(firmware/core/src/guide.c, nav.c). Two kinds of arithmetic on purpose:
+
+* the guide planner is exact: integers in units of 2^-10 m as section 3
+  states, blocking decided by rational Liang-Barsky with cross-multiplied
+  comparisons, so the reference takes the firmware's *decisions* (which way
+  round, which waypoint, no path), not approximately but identically, given
+  the same quantised inputs. The per-node scans are numpy int64 (exact:
+  every product stays below 2^40 for positions within the DBC's +-30 m);
+* everything continuous (clearance, repulsion, floor, speeds, auto's w_o) is
+  float64, which is what the fixed-point firmware approximates.
+
+Choices the spec leaves open are stated where they are coded (look for
+"spec leaves open").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+# ---------------------------------------------------------------- constants (section 1)
+
+NAV_SWITCH_RADIUS = 0.08      # m, waypoint switch radius r_sw
+NAV_K_REP = 0.05              # m^3, scale of the bounded repulsion
+NAV_C_MIN = 0.01              # m, clearance clamp inside the repulsion
+NAV_FLOOR_ALPHA = 4.0         # 1/s
+NAV_FLOOR_BUFFER = 0.01       # m
+NAV_SENSE_RANGE = 1.0         # m
+NAV_STUCK_MS = 3000
+NAV_GIVE_UP_MS = 15000
+NAV_PROGRESS_M = 0.05
+NAV_ESCAPE_MS = 3000
+NAV_AUTO_GAIN = 200.0         # 1/(m s)
+NAV_PLAN_EPS = 2              # units
+NAV_ENDPOINT_EPS = 5          # units
+NAV_MIN_EXTRA_M = 0.01        # m
+NAV_MAX_WAYPOINTS = 48
+CLEARANCE_NONE = 65.535       # reported when nothing is within NAV_SENSE_RANGE
+
+# nav_state (NavStatus) and unreachable_reason (Status) values of the DBC
+NAV_OFF, NAV_TRACKING, NAV_ESCAPING, NAV_FLOOR_HOLD, NAV_UNREACHABLE, NAV_PLANNING = range(6)
+REASON_NONE, REASON_GOAL_IN_OBSTACLE, REASON_NO_PATH, REASON_NO_PROGRESS = range(4)
+
+FOLLOW_ROBUST, FOLLOW_AUTO = 3, 4
+
+_INV_SQRT2_Q16 = 46341          # round(2^16 / sqrt 2)
+_SQRT2_Q30 = 1518500250         # round(sqrt 2 * 2^30)
+
+
+# ---------------------------------------------------------------- fixed-point inputs
+
+def raw_to_fx(raw: int, per_unit: int) -> int:
+    """A DBC raw value (raw / per_unit in physical units) in Q16.16, rounded
+    half away from zero, as the firmware converts every received value."""
+    p = raw * 65536
+    if p >= 0:
+        return (p + per_unit // 2) // per_unit
+    return -((-p + per_unit // 2) // per_unit)
+
+
+def fx_of_signal(value: float, per_unit: int) -> int:
+    """Q16.16 of a decoded DBC value with resolution 1/per_unit."""
+    return raw_to_fx(int(round(value * per_unit)), per_unit)
+
+
+def fx_ratio(num: int, den: int) -> int:
+    """ROBOT_FX_RATIO(num, den) of robot_config.h."""
+    return (num * 65536 + den // 2) // den
+
+
+def q_fx(x_fx: int) -> int:
+    """q(x) of section 3: Q16.16 -> units of 2^-10 m, round half up."""
+    return (x_fx + 32) >> 6
+
+
+def q_float(x: float) -> int:
+    """q of a position the reference holds as a float (its odometry)."""
+    return math.floor(x * 1024.0 + 0.5)
+
+
+def fx_float(x_fx: int) -> float:
+    return x_fx / 65536.0
+
+
+@dataclass(frozen=True)
+class TableEntry:
+    """One obstacle table entry as the firmware holds it (Q16.16)."""
+
+    shape: int  # 0 circle (hx = radius, hy = 0), 1 box
+    x: int
+    y: int
+    hx: int
+    hy: int
+
+    @classmethod
+    def from_signals(cls, shape: int, x: float, y: float, half_x: float, half_y: float) -> "TableEntry":
+        return cls(shape, fx_of_signal(x, 1000), fx_of_signal(y, 1000), fx_of_signal(half_x, 1000),
+                   fx_of_signal(half_y, 1000))
+
+
+# ---------------------------------------------------------------- float geometry
+
+def obstacle_distance(ob: TableEntry, px: float, py: float) -> tuple[float, float, float]:
+    """(d, nx, ny): distance from p to the nearest point of the table shape
+    (negative inside a circle, 0 inside a box) and the unit vector from that
+    point to p (from the centre when p is inside or on it)."""
+    x, y, hx, hy = fx_float(ob.x), fx_float(ob.y), fx_float(ob.hx), fx_float(ob.hy)
+    if ob.shape == 0:
+        ux, uy = px - x, py - y
+        dc = math.hypot(ux, uy)
+        if dc > 0.0:
+            return dc - hx, ux / dc, uy / dc
+        return -hx, 1.0, 0.0
+    qx = min(max(px, x - hx), x + hx)
+    qy = min(max(py, y - hy), y + hy)
+    ux, uy = px - qx, py - qy
+    d = math.hypot(ux, uy)
+    if d > 0.0:
+        return d, ux / d, uy / d
+    ux, uy = px - x, py - y
+    n = math.hypot(ux, uy)
+    return (0.0, ux / n, uy / n) if n > 0.0 else (0.0, 1.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Sensed:
+    """Per-obstacle body clearance c_i and normal n_i (obstacles not far only)
+    and the reported clearance."""
+
+    near: list[tuple[float, float, float]]  # (c_i, nx, ny) with c_i < NAV_SENSE_RANGE
+    clearance: float                        # min c_i, or CLEARANCE_NONE
+
+
+def sense(table: Sequence[TableEntry], body_radius: float, px: float, py: float) -> Sensed:
+    near: list[tuple[float, float, float]] = []
+    for ob in table:
+        d, nx, ny = obstacle_distance(ob, px, py)
+        c = d - body_radius
+        if c < NAV_SENSE_RANGE:
+            near.append((c, nx, ny))
+    clearance = min((c for c, _, _ in near), default=CLEARANCE_NONE)
+    return Sensed(near, clearance)
+
+
+def floor_speed(v0: float, near: Sequence[tuple[float, float, float]], theta: float,
+                margin: float) -> tuple[float, bool]:
+    """Section 6: v = min(v0, alpha (c_i - m - delta) / k_i over the near
+    obstacles the body closes on), never below 0; and whether a bound
+    lowered v (floor_active)."""
+    hx, hy = math.cos(theta), math.sin(theta)
+    v = v0
+    lowered = False
+    for c, nx, ny in near:
+        k = -(nx * hx + ny * hy)
+        if k <= 0.0:
+            continue
+        room = c - margin - NAV_FLOOR_BUFFER
+        bound = 0.0 if room <= 0.0 else NAV_FLOOR_ALPHA * room / k
+        if bound < v:
+            v, lowered = bound, True
+    return max(v, 0.0), lowered
+
+
+def repulsion(near: Sequence[tuple[float, float, float]], target: float) -> tuple[float, float]:
+    """Section 5.4: sum_i m_i n_i over the obstacles with c_i < c*, Khatib's
+    FIRAS gradient with influence c*. Exactly 0 for c_i >= c*. With c* = 0
+    (the DBC allows it) nothing repels (1/c* has no value)."""
+    sx = sy = 0.0
+    if target <= 0.0:
+        return 0.0, 0.0
+    for c, nx, ny in near:
+        if c < target:
+            cc = max(c, NAV_C_MIN)
+            m = (1.0 / cc - 1.0 / target) / (cc * cc)
+            sx += m * nx
+            sy += m * ny
+    return sx, sy
+
+
+# ---------------------------------------------------------------- guide planner (section 3)
+
+PLAN_OK, PLAN_GOAL_IN_OBSTACLE, PLAN_NO_PATH = 0, REASON_GOAL_IN_OBSTACLE, REASON_NO_PATH
+
+
+@dataclass(frozen=True)
+class Octagon:
+    table_index: int
+    cx: int
+    cy: int
+    a: int
+    b: int
+    c: int
+
+    def vertices(self) -> list[tuple[int, int]]:
+        a, b, c = self.a, self.b, self.c
+        rel = [(a, c - a), (c - b, b), (-(c - b), b), (-a, c - a),
+               (-a, -(c - a)), (-(c - b), -b), (c - b, -b), (a, -(c - a))]
+        return [(self.cx + x, self.cy + y) for x, y in rel]
+
+
+def octagon_distance(entry: TableEntry, px: int, py: int) -> int:
+    """od(p) of section 3 in units, p in units."""
+    ax, ay = abs(px - q_fx(entry.x)), abs(py - q_fx(entry.y))
+    if entry.shape == 0:
+        return max(ax, ay, ((ax + ay) * _INV_SQRT2_Q16) >> 16) - q_fx(entry.hx)
+    hx, hy = q_fx(entry.hx), q_fx(entry.hy)
+    return max(ax - hx, ay - hy, ((ax - hx + ay - hy) * _INV_SQRT2_Q16) >> 16)
+
+
+def build_octagons(table: Sequence[tuple[int, TableEntry]], s: tuple[int, int], g: tuple[int, int],
+                   rho_level: int) -> list[Octagon]:
+    """The plan's octagons at inflation rho_L, in table index order; an
+    obstacle whose rho_i < 0 (start or goal inside it) is left out."""
+    out = []
+    for idx, e in table:
+        rho_i = min(rho_level, octagon_distance(e, *s) - NAV_ENDPOINT_EPS,
+                    octagon_distance(e, *g) - NAV_ENDPOINT_EPS)
+        if rho_i < 0:
+            continue
+        if e.shape == 0:
+            hx = hy = 0
+            rho = q_fx(e.hx) + rho_i
+        else:
+            hx, hy = q_fx(e.hx), q_fx(e.hy)
+            rho = rho_i
+        c = hx + hy + ((rho * _SQRT2_Q30 + (1 << 29)) >> 30)
+        out.append(Octagon(idx, q_fx(e.x), q_fx(e.y), hx + rho, hy + rho, c))
+    return out
+
+
+def _isqrt_array(n: np.ndarray) -> np.ndarray:
+    """floor(sqrt(n)) of int64 n >= 0 (< 2^52), exact."""
+    r = np.floor(np.sqrt(n.astype(np.float64))).astype(np.int64)
+    r = np.where(r * r > n, r - 1, r)
+    r = np.where((r + 1) * (r + 1) <= n, r + 1, r)
+    return r
+
+
+def _slab_interval(s0: np.ndarray, ds: np.ndarray, bound: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The open t-interval where |s0 + t ds| < bound, as (lower numerator,
+    upper numerator, common denominator > 0). ds = 0: (-1, 2)/1 when |s0| <
+    bound (no constraint on t in [0, 1]), else the empty (2, -1)/1."""
+    sg = np.sign(ds)
+    den = np.abs(ds)
+    lo = -bound - sg * s0
+    up = bound - sg * s0
+    zero = ds == 0
+    if zero.any():
+        inside = np.abs(s0) < bound
+        lo = np.where(zero, np.where(inside, -1, 2), lo)
+        up = np.where(zero, np.where(inside, 2, -1), up)
+        den = np.where(zero, 1, den)
+    return lo, up, den
+
+
+def blocked_by(px: int, py: int, qx: np.ndarray, qy: np.ndarray, ocx: np.ndarray, ocy: np.ndarray,
+               A: np.ndarray, B: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """Section 3 blocking, exactly: for segments P -> Q_j (j over qx) and the
+    shrunk octagons o (bounds A, B, C around (ocx, ocy)), a (n_oct, n_seg)
+    bool array: some P + t (Q - P), 0 < t < 1, lies in all four open slabs.
+    Liang-Barsky: t_enter = max(0, lowers) < t_exit = min(1, uppers), every
+    pair compared by cross-multiplication (int64, no rounding)."""
+    dx = (qx - px)[None, :]
+    dy = (qy - py)[None, :]
+    x0 = (px - ocx)[:, None]
+    y0 = (py - ocy)[:, None]
+    A, B, C = A[:, None], B[:, None], C[:, None]
+    slabs = [_slab_interval(x0, dx, A), _slab_interval(y0, dy, B),
+             _slab_interval(x0 + y0, dx + dy, C), _slab_interval(x0 - y0, dx - dy, C)]
+    slabs = [tuple(np.broadcast_arrays(*s)) for s in slabs]
+    blocked = np.ones(np.broadcast_shapes(x0.shape, dx.shape), dtype=bool)
+    for i, (lo_i, _up_i, den_i) in enumerate(slabs):
+        # max(0, ...) < min(1, ...): lower_i < 1 and 0 < upper_i
+        blocked &= lo_i < den_i
+        blocked &= slabs[i][1] > 0
+        for j, (_lo_j, up_j, den_j) in enumerate(slabs):
+            blocked &= lo_i * den_j < up_j * den_i
+    return blocked
+
+
+@dataclass
+class GuidePlan:
+    status: int                                   # PLAN_OK, PLAN_GOAL_IN_OBSTACLE, PLAN_NO_PATH
+    waypoints_fx: list[tuple[int, int]] = field(default_factory=list)  # Q16.16, at most 48
+    truncated: bool = False
+    level: int = 0                                # 1 or 2 when found
+    start_units: tuple[int, int] = (0, 0)
+    nodes: list[int] = field(default_factory=list)  # node indices S .. G
+    points_units: list[tuple[int, int]] = field(default_factory=list)  # their positions
+    length_units: int = 0                         # sum of the integer edge costs
+    octagons: list[Octagon] = field(default_factory=list)
+
+
+def goal_in_obstacle(table: Sequence[TableEntry], goal_fx: tuple[int, int], body_radius_fx: int,
+                     margin_fx: int) -> bool:
+    """Section 2: some obstacle has d_i(goal) < r_b + m."""
+    gx, gy = fx_float(goal_fx[0]), fx_float(goal_fx[1])
+    lim = fx_float(body_radius_fx + margin_fx)
+    return any(obstacle_distance(e, gx, gy)[0] < lim for e in table)
+
+
+def astar(s: tuple[int, int], g: tuple[int, int], octs: Sequence[Octagon]) -> tuple[list[int], list[tuple[int, int]], int] | None:
+    """Section 3's visibility graph and A* over it; (node path, node
+    positions, integer length) or None when G is not reached."""
+    n_oct = len(octs)
+    n = 2 + 8 * n_oct
+    X = np.empty(n, dtype=np.int64)
+    Y = np.empty(n, dtype=np.int64)
+    X[0], Y[0], X[1], Y[1] = s[0], s[1], g[0], g[1]
+    for j, o in enumerate(octs):
+        for k, (vx, vy) in enumerate(o.vertices()):
+            X[2 + 8 * j + k], Y[2 + 8 * j + k] = vx, vy
+    e = NAV_PLAN_EPS
+    ocx = np.array([o.cx for o in octs], dtype=np.int64)
+    ocy = np.array([o.cy for o in octs], dtype=np.int64)
+    A = np.array([o.a - e for o in octs], dtype=np.int64)
+    B = np.array([o.b - e for o in octs], dtype=np.int64)
+    C = np.array([o.c - e for o in octs], dtype=np.int64)
+    own = np.full(n, -1, dtype=np.int64)
+    own[2:] = np.repeat(np.arange(n_oct), 8)
+    # prev / next vertex of the same octagon (S and G: themselves, unused)
+    idx = np.arange(n)
+    k = (idx - 2) % 8
+    base = idx - k
+    prv = np.where(idx >= 2, base + (k + 7) % 8, idx)
+    nxt = np.where(idx >= 2, base + (k + 1) % 8, idx)
+    # validity: strictly inside another shrunk octagon -> invalid
+    valid = np.ones(n, dtype=bool)
+    if n_oct:
+        rx = np.abs(X[None, :] - ocx[:, None])
+        ry = np.abs(Y[None, :] - ocy[:, None])
+        inside = (rx < A[:, None]) & (ry < B[:, None]) & (rx + ry < C[:, None])
+        inside &= own[None, :] != np.arange(n_oct)[:, None]
+        valid = ~inside.any(axis=0)
+        valid[:2] = True
+    h = _isqrt_array((X - g[0]) ** 2 + (Y - g[1]) ** 2)
+    INF = np.iinfo(np.int64).max // 4
+    gc = np.full(n, INF, dtype=np.int64)
+    parent = np.full(n, -1, dtype=np.int64)
+    open_ = np.zeros(n, dtype=bool)
+    closed = np.zeros(n, dtype=bool)
+    gc[0] = 0
+    open_[0] = True
+    is_vertex = idx >= 2
+    while True:
+        cand_open = np.nonzero(open_)[0]
+        if len(cand_open) == 0:
+            return None
+        f = gc[cand_open] + h[cand_open]
+        u = int(cand_open[np.lexsort((cand_open, f))[0]])  # smallest f, then smallest index
+        open_[u] = False
+        closed[u] = True
+        if u == 1:
+            break
+        w = np.nonzero(~closed & valid)[0]
+        if len(w) == 0:
+            continue
+        dx = X[w] - X[u]
+        dy = Y[w] - Y[u]
+        ok = np.ones(len(w), dtype=bool)
+        if u >= 2:  # tangency at u, d = w - u
+            pux, puy = X[prv[u]] - X[u], Y[prv[u]] - Y[u]
+            nux, nuy = X[nxt[u]] - X[u], Y[nxt[u]] - Y[u]
+            s1 = dx * puy - dy * pux
+            s2 = dx * nuy - dy * nux
+            ok &= ~(((s1 > 0) & (s2 < 0)) | ((s1 < 0) & (s2 > 0)))
+        # tangency at w, d = u - w
+        pwx, pwy = X[prv[w]] - X[w], Y[prv[w]] - Y[w]
+        nwx, nwy = X[nxt[w]] - X[w], Y[nxt[w]] - Y[w]
+        s1 = -dx * pwy + dy * pwx
+        s2 = -dx * nwy + dy * nwx
+        ok &= ~is_vertex[w] | ~(((s1 > 0) & (s2 < 0)) | ((s1 < 0) & (s2 > 0)))
+        w, dx, dy = w[ok], dx[ok], dy[ok]
+        if len(w) and n_oct:
+            blk = blocked_by(int(X[u]), int(Y[u]), X[w], Y[w], ocx, ocy, A, B, C).any(axis=0)
+            w, dx, dy = w[~blk], dx[~blk], dy[~blk]
+        if len(w) == 0:
+            continue
+        new = gc[u] + _isqrt_array(dx * dx + dy * dy)
+        better = new < gc[w]
+        wb = w[better]
+        gc[wb] = new[better]
+        parent[wb] = u
+        open_[wb] = True
+    path = [1]
+    while path[-1] != 0:
+        path.append(int(parent[path[-1]]))
+    path.reverse()
+    return path, [(int(X[i]), int(Y[i])) for i in path], int(gc[1])
+
+
+def plan_guide(table: Sequence[tuple[int, TableEntry]], start: tuple[int, int], goal_fx: tuple[int, int],
+               body_radius_fx: int, margin_fx: int, target_fx: int) -> GuidePlan:
+    """A whole plan (sections 2-3): goal check, level 1, level 2 fallback.
+    start: the robot's quantised position [units]; table: (index, entry) in
+    index order; parameters in Q16.16."""
+    entries = [e for _, e in table]
+    if goal_in_obstacle(entries, goal_fx, body_radius_fx, margin_fx):
+        return GuidePlan(PLAN_GOAL_IN_OBSTACLE, start_units=start)
+    g = (q_fx(goal_fx[0]), q_fx(goal_fx[1]))
+    rho1 = q_fx(body_radius_fx) + q_fx(target_fx)
+    rho2 = q_fx(body_radius_fx) + q_fx(margin_fx) + q_fx(fx_ratio(1, 100))
+    levels = [(1, rho1)] + ([(2, rho2)] if rho2 < rho1 else [])
+    for level, rho in levels:
+        octs = build_octagons(table, start, g, rho)
+        found = astar(start, g, octs)
+        if found is None:
+            continue
+        nodes, pts, length = found
+        wps = [(x << 6, y << 6) for x, y in pts[1:]]
+        wps[-1] = goal_fx  # G is the goal itself
+        truncated = len(wps) > NAV_MAX_WAYPOINTS
+        return GuidePlan(PLAN_OK, wps[:NAV_MAX_WAYPOINTS], truncated, level, start, nodes, pts, length, octs)
+    return GuidePlan(PLAN_NO_PATH, start_units=start)
+
+
+# ---------------------------------------------------------------- parameters
+
+@dataclass
+class NavParams:
+    """SetNavParams' values as the firmware holds them (Q16.16)."""
+
+    body_radius: int
+    clearance_margin: int
+    clearance_target: int
+    w_o_min: int
+    w_o_max: int
+
+    def floats(self) -> tuple[float, float, float, float, float]:
+        return tuple(fx_float(v) for v in (self.body_radius, self.clearance_margin, self.clearance_target,
+                                           self.w_o_min, self.w_o_max))  # type: ignore[return-value]
+
+
+# ---------------------------------------------------------------- robust / auto navigator
+
+@dataclass
+class StepResult:
+    """What one robust/auto planner step asks of the drive."""
+
+    v: float = 0.0
+    dv: float = 0.0
+    unreachable: int = REASON_NONE  # non-zero: go to state unreachable with this reason
+    nav_state: int = NAV_TRACKING
+    floor_active: bool = False
+
+
+class Navigator:
+    """Sections 4, 5, 7 and 8: plan timing, waypoints, bounded repulsion,
+    progress watchdog, escape and auto's w_o, one call per planner step."""
+
+    def __init__(self, period_ms: int) -> None:
+        self.period_ms = period_ms
+        self.clear()
+        self.plans = 0
+        self.escapes = 0
+
+    def clear(self) -> None:
+        """Forget the installed plan and the watchdog (at Start)."""
+        self.request = False
+        self.pending: GuidePlan | None = None   # computed, installed at the next planner step
+        self.plan: GuidePlan | None = None
+        self.waypoints: list[tuple[float, float]] = []
+        self.prev_point = (0.0, 0.0)
+        self.k = 0
+        self.best = math.inf
+        self.fresh = False
+        self.stuck_ms = 0
+        self.escape_left_ms = 0
+        self.last_requested = False
+
+    def start(self) -> None:
+        self.clear()
+        self.plans = 0
+        self.escapes = 0
+        self.request = True
+
+    # spec leaves open: the counters restart at Start ("since start").
+
+    @property
+    def escaping(self) -> bool:
+        return self.escape_left_ms > 0
+
+    def install(self) -> int:
+        """Section 4, at the start of a planner step: install the plan
+        computed after the previous step's snapshot. Returns the unreachable
+        reason when that result is one (goal_in_obstacle, no_path)."""
+        if self.pending is None:
+            return REASON_NONE
+        res, self.pending = self.pending, None
+        if res.status != PLAN_OK:
+            return res.status
+        self._install(res)
+        return REASON_NONE
+
+    def snapshot(self, table: Sequence[tuple[int, TableEntry]], pos: tuple[float, float],
+                 goal_fx: tuple[int, int], params: NavParams) -> None:
+        """Section 4, at the end of a planner step: a pending request takes
+        its snapshot now (so an escape plans from the pose where it was
+        decided). The SIL runs robot_background right after this tick, so
+        the reference computes the plan here and keeps it until the next
+        step; a request made meanwhile waits for that step."""
+        if not self.request or self.pending is not None:
+            return
+        self.request = False
+        start = (q_float(pos[0]), q_float(pos[1]))
+        self.pending = plan_guide(table, start, goal_fx, params.body_radius, params.clearance_margin,
+                                  params.clearance_target)
+
+    def _install(self, res: GuidePlan) -> None:
+        self.plan = res
+        self.plans = (self.plans + 1) % 32
+        self.waypoints = [(fx_float(x), fx_float(y)) for x, y in res.waypoints_fx]
+        self.prev_point = (res.start_units[0] / 1024.0, res.start_units[1] / 1024.0)
+        self.k = 0
+        self.fresh = True
+        self.last_requested = False
+
+    def _wp_prev(self, k: int) -> tuple[float, float]:
+        return self.prev_point if k == 0 else self.waypoints[k - 1]
+
+    def follow(self, px: float, py: float, theta: float, d_goal: float, sensed: Sensed, w_g: float, w_o: float,
+               target: float, margin: float, k_q: float, k_phi: float, slow_radius: float,
+               min_speed: float) -> StepResult:
+        """Section 5 (with 6 and 7) for a robot that has a plan."""
+        wps = self.waypoints
+        last = len(wps) - 1
+        # 5.2 waypoint switching
+        while self.k < last:
+            wx, wy = wps[self.k]
+            ax, ay = self._wp_prev(self.k)
+            if math.hypot(px - wx, py - wy) < NAV_SWITCH_RADIUS or \
+                    (wx - px) * (wx - ax) + (wy - py) * (wy - ay) <= 0.0:
+                self.k += 1
+            else:
+                break
+        if self.plan is not None and self.plan.truncated and self.k == last and not self.last_requested:
+            wx, wy = wps[last]
+            ax, ay = self._wp_prev(last)
+            # spec leaves open what "reaching" the last waypoint is: the switch rule of 5.2
+            if math.hypot(px - wx, py - wy) < NAV_SWITCH_RADIUS or \
+                    (wx - px) * (wx - ax) + (wy - py) * (wy - ay) <= 0.0:
+                self.request = True
+                self.last_requested = True
+        # 7 progress watchdog
+        wx, wy = wps[self.k]
+        remaining = math.hypot(px - wx, py - wy)
+        for j in range(self.k + 1, len(wps)):
+            remaining += math.hypot(wps[j][0] - wps[j - 1][0], wps[j][1] - wps[j - 1][1])
+        if self.fresh:
+            # spec: "best becomes the new L at the first step, without resetting the stuck time"
+            # (spec leaves open: the stuck time neither grows nor resets at that step)
+            self.best, self.fresh = remaining, False
+        elif remaining < self.best - NAV_PROGRESS_M:
+            self.best, self.stuck_ms = remaining, 0
+        else:
+            self.stuck_ms += self.period_ms
+            if self.stuck_ms >= NAV_GIVE_UP_MS:
+                return StepResult(unreachable=REASON_NO_PROGRESS, nav_state=NAV_UNREACHABLE)
+            if self.stuck_ms % NAV_STUCK_MS == 0:
+                self.escapes = min(self.escapes + 1, 63)
+                self.escape_left_ms = NAV_ESCAPE_MS
+                self.request = True
+        # 5.3 - 5.5 direction
+        ux, uy = wx - px, wy - py
+        nu = math.hypot(ux, uy)
+        ux, uy = (ux / nu, uy / nu) if nu > 0.0 else (0.0, 0.0)
+        gx, gy = w_g * ux, w_g * uy
+        if not self.escaping:
+            rx, ry = repulsion(sensed.near, target)
+            gx += w_o * NAV_K_REP * rx
+            gy += w_o * NAV_K_REP * ry
+        ng = math.hypot(gx, gy)
+        dx, dy = (gx / ng, gy / ng) if ng > 0.0 else (ux, uy)
+        state = NAV_ESCAPING if self.escaping else NAV_TRACKING
+        if self.escape_left_ms > 0:
+            self.escape_left_ms -= self.period_ms
+        # 5.6 speed and turn
+        hx, hy = math.cos(theta), math.sin(theta)
+        phi = _wrap(math.atan2(dy, dx) - theta) if (dx, dy) != (0.0, 0.0) else 0.0
+        dv = k_phi * phi
+        s_g = max(min_speed / k_q, d_goal / slow_radius) if d_goal < slow_radius else 1.0
+        v0 = k_q * max(0.0, dx * hx + dy * hy) * s_g
+        v, active = floor_speed(v0, sensed.near, theta, margin)
+        if v == 0.0 and v0 > 0.0:
+            state = NAV_FLOOR_HOLD  # spec leaves open the precedence: floor_hold over escaping
+        return StepResult(v, dv, REASON_NONE, state, active)
+
+
+def auto_w_o(w_o: float, target: float, clearance: float, dt: float, lo: float, hi: float) -> float:
+    """Section 8: integral control of w_o on the clearance error, the
+    clearance saturated at NAV_SENSE_RANGE."""
+    c = min(clearance, NAV_SENSE_RANGE)
+    return min(max(w_o + NAV_AUTO_GAIN * (target - c) * dt, lo), hi)
+
+
+def _wrap(a: float) -> float:
+    a = math.fmod(a + math.pi, 2.0 * math.pi)
+    if a <= 0.0:
+        a += 2.0 * math.pi
+    return a - math.pi
