@@ -114,23 +114,23 @@ function drawPlot(s) {
   const g = cv.getContext("2d");
   const W = cv.width, H = cv.height, L = 34, B = 18;
   g.clearRect(0, 0, W, H);
-  const t1 = Math.max(s.t, PLOT_SECONDS * 0.1), t0 = t1 - PLOT_SECONDS;
+  const t0 = Math.max(0, s.t - PLOT_SECONDS), t1 = t0 + PLOT_SECONDS;
   const req = s.w_o_requested_series, app = s.w_o_applied_series;
-  let hi = 0.5;
-  for (const [, v] of req.concat(app)) hi = Math.max(hi, v);
-  hi = Math.ceil(hi * 1.2 * 2) / 2;
+  let top = 1;
+  for (const [, v] of req.concat(app)) top = Math.max(top, v);
+  const tick = [0.25, 0.5, 1, 2, 5, 10, 25].find((d) => top * 1.15 / d <= 5) || 25;
+  const hi = Math.ceil(top * 1.15 / tick) * tick;
   const X = (t) => L + (W - L - 4) * (t - t0) / (t1 - t0);
   const Y = (v) => H - B - (H - B - 6) * v / hi;
   g.strokeStyle = "#2a3038"; g.fillStyle = "#8a939c"; g.font = "11px sans-serif"; g.lineWidth = 1;
-  for (let k = 0; k <= 4; k++) {
-    const v = hi * k / 4;
+  for (let v = 0; v <= hi + 1e-9; v += tick) {
     g.beginPath(); g.moveTo(L, Y(v)); g.lineTo(W, Y(v)); g.stroke();
-    g.fillText(v.toFixed(1), 2, Y(v) + 4);
+    g.fillText(v.toFixed(tick < 1 ? 2 : 0), 2, Y(v) + 4);
   }
   for (let t = Math.ceil(t0 / 10) * 10; t <= t1; t += 10) g.fillText(t.toFixed(0) + " s", X(t) - 8, H - 4);
-  const step = (series, colour) => {
+  const step = (series, colour, width, dash) => {
     if (!series.length) return;
-    g.strokeStyle = colour; g.lineWidth = 2; g.beginPath();
+    g.strokeStyle = colour; g.lineWidth = width; g.setLineDash(dash); g.beginPath();
     let prev = null;
     for (const [t, v] of series) {
       const x = X(Math.max(t, t0));
@@ -138,9 +138,10 @@ function drawPlot(s) {
       prev = v;
     }
     g.lineTo(X(s.t), Y(prev)); g.stroke();
+    g.setLineDash([]);
   };
-  step(req, "#58a6ff");
-  step(app, "#f0883e");
+  step(app, "#f0883e", 4, []);
+  step(req, "#58a6ff", 2, [6, 4]);
   cv.dataset.requestedPoints = req.length;
   cv.dataset.appliedPoints = app.length;
 }
@@ -160,7 +161,7 @@ function drawMap(s) {
   if (s.pose) { xs.push(s.pose.x); ys.push(s.pose.y); }
   const pad = 0.5;
   let x0 = Math.min(...xs) - pad, x1 = Math.max(...xs) + pad, y0 = Math.min(...ys) - pad, y1 = Math.max(...ys) + pad;
-  const aspect = 4 / 3;
+  const aspect = 16 / 10;
   if ((x1 - x0) / (y1 - y0) < aspect) { const c = (x0 + x1) / 2, w = (y1 - y0) * aspect; x0 = c - w / 2; x1 = c + w / 2; }
   else { const c = (y0 + y1) / 2, h = (x1 - x0) / aspect; y0 = c - h / 2; y1 = c + h / 2; }
   $("map").setAttribute("viewBox", [x0, -y1, x1 - x0, y1 - y0].map((v) => v.toFixed(3)).join(" "));
