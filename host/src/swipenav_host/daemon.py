@@ -83,6 +83,8 @@ class RunResult:
 
 
 class Daemon:
+    recorder: Any = None  # recording.SessionRecorder of --record-session: told of every frame
+
     def __init__(self, cfg: DaemonConfig, *, source: Any, out: JsonOut, link: Optional[CanLink],
                  realtime: bool = False, preview: bool = False, record: Optional[str] = None,
                  record_overlay: Optional[str] = None, linger: float = 0.0, exit_on_end: bool = True,
@@ -193,6 +195,9 @@ class Daemon:
                     self._on_swipe(ev)
                 if self.console is not None:
                     self.console.frame(self.frame_index, self.t, frame, self.pipeline)
+                if self.recorder is not None:
+                    self.recorder.on_frame(self.frame_index, self.t, frame, self.pipeline.candidates,
+                                           self.pipeline.classifier.pen())
                 self._service_link()
                 self.result.frames += 1
                 if self.record_path:
@@ -294,6 +299,9 @@ def build_parser() -> ArgParser:
     ap.add_argument("--record", metavar="FILE", help="also write the captured frames to FILE (MJPG .avi), "
                                                      "replayable with --video")
     ap.add_argument("--record-overlay", metavar="FILE", help="write the preview picture to FILE (MJPG .avi)")
+    ap.add_argument("--record-session", metavar="FILE.mcap",
+                    help="record the session as MCAP for Foxglove: camera (JPEG, record.image_hz), detections, "
+                         "swipes, w_o, every CAN frame raw and decoded, pose and map (default record.session)")
     ap.add_argument("--mirror", action="store_true", default=None,
                     help="flip frames left-right first (camera facing the operator: right = operator's right)")
     ap.add_argument("--linger", type=nonneg_float, default=0.0, metavar="S",
@@ -345,6 +353,8 @@ def effective_config(args: Any) -> DaemonConfig:
     if args.camera_backoff is not None:
         cfg.capture.retry_initial = args.camera_backoff
         cfg.capture.retry_max = max(cfg.capture.retry_max, args.camera_backoff)
+    if args.record_session:
+        cfg.record.session = args.record_session
     if args.interface:
         cfg.can.interface = args.interface
     if args.channel:
@@ -428,16 +438,26 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., Any] | Non
             out.tap = console.event
             server = ConsoleServer(console, *parse_address(cfg.console.listen), max_fps=cfg.console.max_fps)
             server.start()
+        recorder = None
+        if cfg.record.session:
+            from .recording import daemon_recorder
+
+            recorder = daemon_recorder(cfg, str(args.video or cfg.capture.camera))
+            bus_factory = recorder.wrap_bus_factory(bus_factory)
+            out.tap = recorder.tap_events(out.tap)
         link = None if args.dry_run else make_link(cfg, bus_factory, console.can_frame if console else None)
         daemon = Daemon(cfg, source=source, out=out, link=link, realtime=bool(args.video) and not args.fast,
                         preview=preview, record=args.record, record_overlay=args.record_overlay,
                         linger=args.linger, exit_on_end=args.exit_on_end, max_frames=args.max_frames, stop=stop,
                         console=console)
+        daemon.recorder = recorder
         try:
             daemon.run()
         finally:
             if server is not None:
                 server.stop()
+            if recorder is not None:
+                recorder.close()
         return 0
     except (ConfigError, UsageError, VideoError, ConsoleError) as exc:
         ap.fail(str(exc))

@@ -62,6 +62,8 @@ TOPIC_SCENE = "/map/scene"
 TOPIC_IMAGE = "/camera/image"
 TOPIC_DETECTIONS = "/camera/detections"
 TOPIC_SWIPES = "/gesture/swipes"
+TOPIC_TARGET = "/operator/target"
+TOPIC_EVENTS = "/daemon/events"
 MAP_FRAME = "map"
 CAMERA_FRAME = "camera"
 CANDUMP_METADATA = "candump"  # MCAP metadata record: how the log's timestamps were written
@@ -314,9 +316,19 @@ SCHEMAS: dict[str, dict[str, Any]] = {
                       "description": "tx: sent by the recording side, rx: received, empty: not known"},
     }, "One raw CAN frame"),
     "swipenav.WoRequest": _obj({"w_o": NUM, "previous": {"type": ["number", "null"]}, "clamped": BOOL,
-                                "sent": BOOL, "source": STR}, "w_o requested by the operator"),
-    "swipenav.Swipe": _obj({"frame": INT, "t": NUM, "direction": STR, "x": NUM, "y": NUM, "dx": NUM,
-                            "speed": NUM, "duration": NUM, "w_o": NUM}, "A detected swipe"),
+                                "sent": {**BOOL, "description": "the SetWeights frame went out (it is on /can/frames)"},
+                                "source": {**STR, "description": "initial, swipe or scenario"}},
+                               "w_o requested by the operator"),
+    "swipenav.TargetRequest": _obj({"target": NUM, "previous": {"type": ["number", "null"]}, "clamped": BOOL,
+                                    "sent": BOOL}, "Clearance target requested by the operator (auto mode) [m]"),
+    "swipenav.Swipe": {**_obj({"frame": INT, "t": {**NUM, "description": "frame time [s]"}, "direction": STR,
+                               "x": NUM, "y": NUM, "dx": {**NUM, "description": "frame widths"},
+                               "speed": {**NUM, "description": "frame widths per second"},
+                               "duration": {**NUM, "description": "[s]"}}, "A detected swipe"),
+                       "required": ["frame", "t", "direction"]},
+    "swipenav.DaemonEvent": {**_obj({"event": {**STR, "description": "start, swipe, w_o, target, robot_w_o, "
+                                                                     "reject, can, camera, steer, end"}},
+                                    "One gesture-daemon --json event"), "additionalProperties": True},
     "swipenav.Detections": _obj({
         "frame": INT, "t": NUM, "width": INT, "height": INT,
         "pen": {"type": ["object", "null"], "description": "the tracked pen (x, y pixels, track id)"},
@@ -397,12 +409,12 @@ class McapSession:
                                                  **dict(metadata or {})})
 
     # ---------------------------------------------------------- channels
-    def _json_channel(self, topic: str, schema_name: str) -> Any:
+    def _json_channel(self, topic: str, schema_name: str, schema: Mapping[str, Any] | None = None) -> Any:
         ch = self._channels.get(topic)
         if ch is None:
             import foxglove
 
-            schema = SCHEMAS.get(schema_name) or _decoded_schema(schema_name.split(".", 1)[1])
+            schema = schema or SCHEMAS.get(schema_name) or _decoded_schema(schema_name.split(".", 1)[1])
 
             ch = foxglove.Channel(topic, schema=foxglove.Schema(name=schema_name, encoding="jsonschema",
                                                                 data=json.dumps(schema).encode()),
@@ -422,8 +434,11 @@ class McapSession:
     def _count(self, topic: str) -> None:
         self.counts[topic] = self.counts.get(topic, 0) + 1
 
-    def json(self, topic: str, schema_name: str, t_ns: int, obj: Mapping[str, Any]) -> None:
-        self._json_channel(topic, schema_name).log(
+    def json(self, topic: str, schema_name: str, t_ns: int, obj: Mapping[str, Any],
+             schema: Mapping[str, Any] | None = None) -> None:
+        """A JSON message; schema: a JSON schema for a schema_name not in SCHEMAS
+        (default: the DBC message swipenav.<Name>)."""
+        self._json_channel(topic, schema_name, schema).log(
             json.dumps(obj, separators=(",", ":")).encode(), log_time=t_ns)
         self._count(topic)
 
@@ -680,7 +695,7 @@ class SessionRecorder:
     frames, detections and swipes are never dropped."""
 
     def __init__(self, path: str | Path, *, node: int, image_hz: float = 10.0, jpeg_quality: int = 80,
-                 mirror: bool = False, initial_w_o: Optional[float] = None, max_pending_images: int = 2,
+                 mirror: bool = False, max_pending_images: int = 2,
                  metadata: Mapping[str, str] | None = None) -> None:
         self.session = McapSession(path, node=node, metadata=metadata)
         self.image_period = 1.0 / image_hz if image_hz > 0 else math.inf
@@ -694,10 +709,6 @@ class SessionRecorder:
         self._last_image_t = -math.inf
         self._thread = threading.Thread(target=self._run, name="mcap-recorder", daemon=True)
         self._thread.start()
-        if initial_w_o is not None:
-            self._put(self.session.json, TOPIC_W_O, "swipenav.WoRequest", time.time_ns(),
-                      {"w_o": float(initial_w_o), "previous": None, "clamped": False, "sent": False,
-                       "source": "initial"})
 
     def _put(self, fn: Callable[..., None], *args: Any) -> None:
         self._q.put((fn, args))
@@ -764,15 +775,34 @@ class SessionRecorder:
             with self._lock:
                 self._pending_images -= 1
 
-    def on_swipe(self, ev: Any, w_o: float, previous: float, clamped: bool, changed: bool, sent: bool) -> None:
+    def tap_events(self, chained: Optional[Callable[[dict[str, Any]], None]]) -> Callable[[dict[str, Any]], None]:
+        """A JsonOut.tap that records the daemon's events (and passes them on
+        to chained, e.g. the console): every one on /daemon/events, swipes on
+        /gesture/swipes, the requested w_o (start, then each change) on
+        /operator/w_o and the clearance target (auto mode) on /operator/target."""
+
+        def tap(obj: dict[str, Any]) -> None:
+            if chained is not None:
+                chained(obj)
+            self.on_event(obj)
+
+        return tap
+
+    def on_event(self, obj: Mapping[str, Any]) -> None:
         now = time.time_ns()
-        self._put(self.session.json, TOPIC_SWIPES, "swipenav.Swipe", now,
-                  {"frame": ev.frame, "t": round(ev.t, 4), "direction": ev.direction, "x": round(ev.x, 1),
-                   "y": round(ev.y, 1), "dx": round(ev.dx, 1), "speed": round(ev.speed, 3),
-                   "duration": round(ev.duration, 4), "w_o": w_o})
-        if changed:
+        ev = dict(obj)
+        kind = ev.get("event")
+        self._put(self.session.json, TOPIC_EVENTS, "swipenav.DaemonEvent", now, ev)
+        if kind == "swipe":
+            self._put(self.session.json, TOPIC_SWIPES, "swipenav.Swipe", now, ev)
+        elif kind in ("start", "w_o") and "w_o" in ev:
             self._put(self.session.json, TOPIC_W_O, "swipenav.WoRequest", now,
-                      {"w_o": w_o, "previous": previous, "clamped": clamped, "sent": sent, "source": "swipe"})
+                      {"w_o": ev["w_o"], "previous": ev.get("previous"), "clamped": bool(ev.get("clamped", False)),
+                       "sent": bool(ev.get("sent", False)), "source": "initial" if kind == "start" else "swipe"})
+        elif kind == "target":
+            self._put(self.session.json, TOPIC_TARGET, "swipenav.TargetRequest", now,
+                      {"target": ev.get("target"), "previous": ev.get("previous"),
+                       "clamped": bool(ev.get("clamped", False)), "sent": bool(ev.get("sent", False))})
 
     def close(self) -> RecorderStats:
         if self._thread.is_alive():
@@ -854,3 +884,17 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def daemon_recorder(cfg: Any, source: str) -> SessionRecorder:
+    """The recorder of gesture-daemon --record-session (cfg: a DaemonConfig);
+    a file that cannot be written is a UsageError (one line, exit 2)."""
+    from .cli import UsageError
+
+    r = cfg.record
+    try:
+        return SessionRecorder(r.session, node=cfg.can.node, image_hz=r.image_hz, jpeg_quality=r.jpeg_quality,
+                               mirror=cfg.capture.mirror,
+                               metadata={"source": source, "node": str(cfg.can.node)})
+    except RecordingError as exc:
+        raise UsageError(f"--record-session {exc}") from None
