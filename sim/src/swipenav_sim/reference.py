@@ -626,13 +626,13 @@ class RobotModel:
             self.nav_state = nav.NAV_PLANNING  # hold still until the first plan is installed
             self.ref_r = self.ref_l = 0.0
         else:
-            if self.follow_mode == nav.FOLLOW_AUTO:
-                self.w_o = nav.auto_w_o(self.w_o, target, sensed.clearance, cfg.planner_divider * DT, w_lo, w_hi)
             res = nv.follow(x, y, theta, dg, sensed, self.w_g, self.w_o, target, margin, cfg.k_q, cfg.k_phi,
                             cfg.slow_radius, cfg.min_speed)
             if res.unreachable != nav.REASON_NONE:
                 self._unreachable(res.unreachable)
                 return
+            if self.follow_mode == nav.FOLLOW_AUTO:  # after the following: acts from the next step on
+                self.w_o = nav.auto_w_o(self.w_o, target, sensed.clearance, cfg.planner_divider * DT, w_lo, w_hi)
             self.nav_state = res.nav_state
             self.floor_active = res.floor_active
             self.ref_r = (res.v + res.dv) / cfg.wheel_radius  # eq. (18)

@@ -400,7 +400,7 @@ def astar(s: tuple[int, int], g: tuple[int, int], octs: Sequence[Octagon]) -> tu
 
 def plan_guide(table: Sequence[tuple[int, TableEntry]], start: tuple[int, int], goal_fx: tuple[int, int],
                body_radius_fx: int, margin_fx: int, target_fx: int) -> GuidePlan:
-    """A whole plan (sections 2-3): goal check, level 1, level 2 fallback.
+    """A whole plan (sections 2-3): goal check, level 1, level 2.
     start: the robot's quantised position [units]; table: (index, entry) in
     index order; parameters in Q16.16."""
     entries = [e for _, e in table]
@@ -409,18 +409,23 @@ def plan_guide(table: Sequence[tuple[int, TableEntry]], start: tuple[int, int], 
     g = (q_fx(goal_fx[0]), q_fx(goal_fx[1]))
     rho1 = q_fx(body_radius_fx) + q_fx(target_fx)
     rho2 = q_fx(body_radius_fx) + q_fx(margin_fx) + q_fx(fx_ratio(1, 100))
-    levels = [(1, rho1)] + ([(2, rho2)] if rho2 < rho1 else [])
-    for level, rho in levels:
-        octs = build_octagons(table, start, g, rho)
-        found = astar(start, g, octs)
-        if found is None:
-            continue
-        nodes, pts, length = found
-        wps = [(x << 6, y << 6) for x, y in pts[1:]]
-        wps[-1] = goal_fx  # G is the goal itself
-        truncated = len(wps) > NAV_MAX_WAYPOINTS
-        return GuidePlan(PLAN_OK, wps[:NAV_MAX_WAYPOINTS], truncated, level, start, nodes, pts, length, octs)
-    return GuidePlan(PLAN_NO_PATH, start_units=start)
+    octs1 = build_octagons(table, start, g, rho1)
+    best = astar(start, g, octs1)
+    level, octs = 1, octs1
+    if rho2 < rho1:
+        # level 2 is searched too; taken when level 1 has no path or it is
+        # more than 10 % shorter: L2 * 11 < L1 * 10 (integer A* costs)
+        octs2 = build_octagons(table, start, g, rho2)
+        second = astar(start, g, octs2)
+        if second is not None and (best is None or second[2] * 11 < best[2] * 10):
+            best, level, octs = second, 2, octs2
+    if best is None:
+        return GuidePlan(PLAN_NO_PATH, start_units=start)
+    nodes, pts, length = best
+    wps = [(x << 6, y << 6) for x, y in pts[1:]]
+    wps[-1] = goal_fx  # G is the goal itself
+    truncated = len(wps) > NAV_MAX_WAYPOINTS
+    return GuidePlan(PLAN_OK, wps[:NAV_MAX_WAYPOINTS], truncated, level, start, nodes, pts, length, octs)
 
 
 # ---------------------------------------------------------------- parameters
@@ -597,7 +602,8 @@ class Navigator:
 
 def auto_w_o(w_o: float, target: float, clearance: float, dt: float, lo: float, hi: float) -> float:
     """Section 8: integral control of w_o on the clearance error, the
-    clearance saturated at NAV_SENSE_RANGE."""
+    clearance saturated at NAV_SENSE_RANGE; run after the step's following,
+    so the new w_o acts from the next step on."""
     c = min(clearance, NAV_SENSE_RANGE)
     return min(max(w_o + NAV_AUTO_GAIN * (target - c) * dt, lo), hi)
 

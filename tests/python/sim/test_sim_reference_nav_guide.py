@@ -1,8 +1,8 @@
 """The reference guide planner (docs/navigation.md section 3) on geometry
 whose answer is known: exact blocking against a brute-force rational check,
 the shortest way round a circle against the analytic octagon path, a wall's
-gap, enclosed goals, goals in obstacles, the tie rule and the level-2
-fallback."""
+gap, enclosed goals, goals in obstacles, the tie rule and the choice of
+inflation level."""
 
 from __future__ import annotations
 
@@ -175,14 +175,41 @@ def test_a_goal_enclosed_by_boxes_has_no_path() -> None:
     assert p.status == N.PLAN_NO_PATH and p.waypoints_fx == []
 
 
-def test_a_door_narrower_than_level_1_falls_back_to_level_2() -> None:
+def test_a_door_narrower_than_level_1_is_passed_at_level_2() -> None:
     # level 1 needs 2 (0.2 + 0.1) = 0.6 m, level 2 2 (0.2 + 0.05 + 0.01) = 0.52 m
     p = plan(room(3.0, 0.0, 1.0, 0.56), (3.0, 0.0))
     assert p.status == N.PLAN_OK and p.level == 2
     assert abs(crossing_y(p, N.q_fx(fx(2.0)))) < 0.02
-    # wide enough for level 1: no fallback; too narrow for level 2: no path
+    # wide enough for level 1: the same way, not 10 % shorter at level 2; too narrow for level 2: no path
     assert plan(room(3.0, 0.0, 1.0, 0.64), (3.0, 0.0)).level == 1
     assert plan(room(3.0, 0.0, 1.0, 0.50), (3.0, 0.0)).status == N.PLAN_NO_PATH
+
+
+def wall_with_two_gaps(b_lo: float, b_hi: float) -> list[N.TableEntry]:
+    """A wall across x = 2.5 from y = -4 to 4 with a 0.56 m gap on the line
+    (level 2 only) and a 1 m gap [b_lo, b_hi] above it (level 1 too)."""
+    def piece(lo: float, hi: float) -> N.TableEntry:
+        return box(2.5, (lo + hi) / 2, 0.05, (hi - lo) / 2)
+    return [piece(-4.0, -0.28), piece(0.28, b_lo), piece(b_hi, 4.0)]
+
+
+def test_level_2_is_taken_when_more_than_10_percent_shorter() -> None:
+    p = plan(wall_with_two_gaps(2.5, 3.5), (5.0, 0.0))
+    assert p.status == N.PLAN_OK and p.level == 2
+    assert abs(crossing_y(p, N.q_fx(fx(2.5)))) < 0.02
+    l1 = N.astar((0, 0), (5120, 0), N.build_octagons(list(enumerate(wall_with_two_gaps(2.5, 3.5))), (0, 0),
+                                                        (5120, 0), 205 + 102))[2]
+    assert p.length_units * 11 < l1 * 10
+
+
+def test_level_1_is_kept_when_level_2_is_not_10_percent_shorter() -> None:
+    p = plan(wall_with_two_gaps(0.6, 1.6), (5.0, 0.0))
+    assert p.status == N.PLAN_OK and p.level == 1
+    y = crossing_y(p, N.q_fx(fx(2.5)))
+    assert 0.6 + 0.29 < y < 1.6 - 0.29
+    l2 = N.astar((0, 0), (5120, 0), N.build_octagons(list(enumerate(wall_with_two_gaps(0.6, 1.6))), (0, 0),
+                                                        (5120, 0), 205 + 51 + 10))[2]
+    assert l2 < p.length_units and not l2 * 11 < p.length_units * 10
 
 
 def test_no_level_2_when_the_target_is_already_at_the_margin() -> None:
