@@ -7,7 +7,9 @@
   and retried with a doubling backoff; when sending works again the current
   w_o is sent again at once.
 * Sends SetWeights (set_w_o = 1, set_w_g = 0) and the operator Heartbeat,
-  encoded with cantools from the project's DBC (protocol.encode).
+  encoded with cantools from the project's DBC (protocol.encode); in auto
+  mode SetNavParams with only set_clearance_target (a swipe's new target),
+  and no w_o reconciling while the robot sets w_o itself (robot_sets_w_o).
 * Listens (can.Notifier) for the node's Status and CommandReject frames and
   hands them to the daemon as RobotEvent objects: the w_o the robot actually
   applied, and every reject with its reason.
@@ -33,6 +35,8 @@ log = logging.getLogger(__name__)
 
 W_O_TOLERANCE = 0.0005  # half the DBC resolution of w_o
 RECONCILE_AFTER = 1.0  # s: resend when the robot's w_o differs this long after a send
+TARGET_TOLERANCE = 0.0005  # half the DBC resolution of clearance_target
+TARGET_SETTLE = 1.0  # s: a NavStatus target differing this long after our send is the robot's word
 
 
 @dataclass(frozen=True)
@@ -85,6 +89,15 @@ class CanLink:
         self.heartbeats_sent = 0
         self.last_status: Optional[dict[str, Any]] = None
         self._status_w_o: Optional[float] = None
+        # auto mode: the clearance target (SetNavParams), and w_o left to the robot
+        self.robot_sets_w_o = False
+        self.desired_target: Optional[float] = None
+        self._target_pending = False
+        self._target_rejected = False
+        self.last_target_send = -1e9  # clock of the last SetNavParams that went out
+        self.sent_targets: list[tuple[float, float]] = []
+        self.last_nav_status: Optional[dict[str, Any]] = None
+        self._nav_target: Optional[float] = None
         # the operator console: every frame of the node (any sender), decoded,
         # called in the Notifier's thread; with it the receive filters widen
         self.observer = observer
@@ -113,7 +126,7 @@ class CanLink:
 
     # ------------------------------------------------------------------ bus
     def receive_filters(self) -> list[dict[str, Any]]:
-        """The daemon reads only its node's Status and CommandReject: kernel
+        """The daemon reads only its node's Status, NavStatus and CommandReject: kernel
         filters (SocketCAN) keep every other frame of a busy bus out of the
         process; other interfaces filter in python-can. With an observer (the
         console) every frame of the node passes: its Pose, NavStatus and the
@@ -122,7 +135,7 @@ class CanLink:
             return [{"can_id": protocol.can_id(self.node, 0), "can_mask": 0x7FF & ~protocol.COMMAND_ID_MASK,
                      "extended": False}]
         return [{"can_id": protocol.can_id(self.node, protocol.message(name).frame_id),
-                 "can_mask": 0x7FF, "extended": False} for name in ("Status", "CommandReject")]
+                 "can_mask": 0x7FF, "extended": False} for name in ("Status", "NavStatus", "CommandReject")]
 
     def _open(self) -> bool:
         kwargs = dict(self.bus_kwargs)
@@ -213,6 +226,8 @@ class CanLink:
             return
         if self._w_o_pending:
             self._send_weights()
+        if self._target_pending:
+            self._send_target()
 
     def set_w_o(self, w_o: float) -> bool:
         """Make w_o the desired value and send it now if the link allows; True
@@ -236,6 +251,29 @@ class CanLink:
             self.sent_weights.append((self._last_w_o_send, self.desired_w_o))
         return ok
 
+    def set_clearance_target(self, target: float) -> bool:
+        """Send SetNavParams with only set_clearance_target (now if the link
+        allows, else when it works again); True when the frame went out."""
+        self.desired_target = target
+        self._target_rejected = False
+        self._target_pending = True  # before the send: a NavStatus meanwhile is not settled
+        if self.bus is None or (self._down_reason is not None and self._clock() < self._next_attempt):
+            return False
+        return self._send_target()
+
+    def _send_target(self) -> bool:
+        assert self.desired_target is not None
+        msg = protocol.message("SetNavParams")
+        signals: dict[str, Any] = {s.name: float(s.minimum or 0) for s in msg.signals}  # ignored: set_ bit 0
+        signals.update(clearance_target=self.desired_target, set_body_radius=0, set_clearance_margin=0,
+                       set_clearance_target=1, set_w_o_bounds=0)
+        ok = self._send(protocol.encode(self.node, "SetNavParams", signals))
+        if ok:
+            self.last_target_send = self._clock()
+            self._target_pending = False
+            self.sent_targets.append((self.last_target_send, self.desired_target))
+        return ok
+
     def heartbeat(self) -> bool:
         """Send the operator heartbeat if its period has elapsed."""
         now = self._clock()
@@ -250,6 +288,8 @@ class CanLink:
             self.heartbeats_sent += 1
             if self._w_o_pending:
                 self._send_weights()
+            if self._target_pending:
+                self._send_target()
             return True
         return False
 
@@ -291,11 +331,25 @@ class CanLink:
             self._events.put(RobotEvent("status", now, {"w_o": w, "changed": changed, "signals": sig}))
             want = self.desired_w_o
             if (want is not None and abs(w - want) > W_O_TOLERANCE and not self._rejected_since_send
-                    and now - self._last_w_o_send > RECONCILE_AFTER and not self._w_o_pending):
+                    and now - self._last_w_o_send > RECONCILE_AFTER and not self._w_o_pending
+                    and not self.robot_sets_w_o):
                 # the robot runs another w_o (it reverted after a heartbeat
                 # timeout, or was reset): ours goes out again
                 log.info("robot node %d applies w_o %.3f, the daemon's is %.3f: resending", self.node, w, want)
                 self._w_o_pending = True
+        elif d.name == "NavStatus":
+            sig = {k: (str(v) if not isinstance(v, (int, float)) else v) for k, v in d.signals.items()}
+            self.last_nav_status = sig
+            c = round(float(sig["clearance_target"]), 3)
+            changed = self._nav_target is None or abs(c - self._nav_target) > TARGET_TOLERANCE
+            self._nav_target = c
+            want = self.desired_target
+            # settled: no send of ours is on its way, so c is the robot's word
+            settled = not self._target_pending and (
+                want is None or self._target_rejected or abs(c - want) <= TARGET_TOLERANCE
+                or now - self.last_target_send >= TARGET_SETTLE)
+            self._events.put(RobotEvent("nav", now, {"target": c, "changed": changed, "settled": settled,
+                                                     "signals": sig}))
         elif d.name == "CommandReject":
             sig = {k: (str(v) if not isinstance(v, (int, float)) else v) for k, v in d.signals.items()}
             rid = int(d.signals["rejected_id"]) if isinstance(d.signals["rejected_id"], int) else -1
@@ -305,4 +359,7 @@ class CanLink:
                 sig["rejected_command"] = f"id {rid}"
             if sig["rejected_command"] == "SetWeights":
                 self._rejected_since_send = True
+            elif sig["rejected_command"] == "SetNavParams":
+                self._target_rejected = True
+                self._target_pending = False
             self._events.put(RobotEvent("reject", now, sig))

@@ -20,6 +20,10 @@ from typing import Any, Mapping
 DBC_W_O_MIN = 0.0
 DBC_W_O_MAX = 50.0
 DBC_W_O_RESOLUTION = 0.001
+# ... and of SetNavParams.clearance_target (auto mode's swipes move it).
+DBC_TARGET_MIN = 0.0
+DBC_TARGET_MAX = 2.0
+DBC_TARGET_RESOLUTION = 0.001
 
 
 class ConfigError(ValueError):
@@ -96,7 +100,9 @@ class SwipeConfig:
 
 @dataclass
 class PolicyConfig:
-    """How a swipe changes w_o (eq. 10): right raises, left lowers."""
+    """How a swipe changes w_o (eq. 10): right raises, left lowers; in the
+    robot's auto mode it moves the clearance target instead (right farther,
+    left closer; docs/navigation.md section 8)."""
 
     initial: float = 1.0
     #: "additive": w_o +/- step; "multiplicative": w_o * factor or / factor.
@@ -105,6 +111,17 @@ class PolicyConfig:
     factor: float = 1.25
     minimum: float = 0.0
     maximum: float = 5.0
+    #: What a swipe steers: "robot" (the clearance target while the robot's
+    #: Status says follow_mode auto, else w_o), "w_o" or "target" (always).
+    steer: str = "robot"
+    #: Clearance target step per swipe, metres, and its clamp; clearance_min
+    #: is the robot's clearance margin (it rejects a target below it).
+    clearance_step: float = 0.02
+    clearance_min: float = 0.05
+    clearance_max: float = 2.0
+    #: Target assumed until the robot's NavStatus reports its own (the
+    #: firmware's default); the daemon never sends it unprompted.
+    clearance_initial: float = 0.1
 
 
 @dataclass
@@ -304,6 +321,16 @@ def validate(cfg: DaemonConfig) -> DaemonConfig:
     _check(p.factor > 1.0, "policy.factor", p.factor, "a number > 1")
     if p.mode == "multiplicative":
         _check(p.initial > 0, "policy.initial", p.initial, "a number > 0 with policy.mode = \"multiplicative\"")
+    _check(p.steer in ("robot", "w_o", "target"), "policy.steer", p.steer, '"robot", "w_o" or "target"')
+    _check(DBC_TARGET_RESOLUTION <= p.clearance_step <= 1.0, "policy.clearance_step", p.clearance_step,
+           f"a distance {DBC_TARGET_RESOLUTION}..1 (metres; the DBC's resolution is {DBC_TARGET_RESOLUTION})")
+    _check(DBC_TARGET_MIN <= p.clearance_min < DBC_TARGET_MAX, "policy.clearance_min", p.clearance_min,
+           f"a distance in [{DBC_TARGET_MIN}, {DBC_TARGET_MAX}) (metres, the DBC's clearance_target range)")
+    _check(p.clearance_min < p.clearance_max <= DBC_TARGET_MAX, "policy.clearance_max", p.clearance_max,
+           f"a distance in ({p.clearance_min}, {DBC_TARGET_MAX}] (above policy.clearance_min, within the DBC's range)")
+    _check(p.clearance_min <= p.clearance_initial <= p.clearance_max, "policy.clearance_initial",
+           p.clearance_initial, f"a distance in [{p.clearance_min}, {p.clearance_max}] "
+           "(policy.clearance_min..policy.clearance_max)")
 
     _check(c.camera != "", "capture.camera", c.camera, "a camera index (0, 1, ...) or a device path")
     _check(0 <= c.width <= 7680, "capture.width", c.width, "an integer 0..7680 (pixels, 0: camera default)")

@@ -29,7 +29,7 @@ from .config import ConfigError, DaemonConfig
 from .console import ConsoleError
 from .detection import Candidate, PenDetector
 from .overlay import Overlay, display_available
-from .policy import WoPolicy
+from .policy import AUTO_MODE, TARGET, W_O, TargetPolicy, WoPolicy, steering
 from .swipe import SwipeClassifier, SwipeEvent
 
 log = logging.getLogger("gesture-daemon")
@@ -80,6 +80,7 @@ class RunResult:
     swipes: int = 0
     w_o: float = 0.0
     exit_status: int = 0
+    target: float = 0.0  # the daemon's clearance target (auto mode) at the end
 
 
 class Daemon:
@@ -109,6 +110,11 @@ class Daemon:
         self.t = 0.0
         self.frame_index = -1
         self.applied_w_o: Optional[float] = None
+        # auto mode (docs/navigation.md section 8): swipes move the clearance target
+        self.target_policy = TargetPolicy(cfg.policy)
+        self.robot_mode: Optional[str] = None  # Status.follow_mode, None before the first Status
+        self.steer = steering(cfg.policy.steer, None)  # W_O or TARGET: what a swipe changes
+        self.applied_target: Optional[float] = None  # NavStatus.clearance_target
         self.result = RunResult(w_o=self.policy.value)
 
     # --------------------------------------------------------------
@@ -127,12 +133,9 @@ class Daemon:
             return
         for ev in self.link.events():
             if ev.kind == "status":
-                if ev.data["changed"]:
-                    self.applied_w_o = ev.data["w_o"]
-                    log.info("robot node %d applies w_o %.3f", self.link.node, ev.data["w_o"])
-                    self.out.emit({"event": "robot_w_o", "frame": self.frame_index, "t": _r(self.t),
-                                   "w_o": ev.data["w_o"], "state": ev.data["signals"].get("state"),
-                                   "heartbeat_ok": ev.data["signals"].get("heartbeat_ok")})
+                self._on_status(ev.data)
+            elif ev.kind == "nav":
+                self._on_nav_status(ev.t, ev.data)
             elif ev.kind == "reject":
                 log.warning("robot node %d rejected %s: %s (signal %s)", self.link.node,
                             ev.data.get("rejected_command"), ev.data.get("reason"), ev.data.get("signal"))
@@ -141,6 +144,57 @@ class Daemon:
                 self.out.emit({"event": "can", "frame": self.frame_index, "t": _r(self.t), **ev.data})
             elif ev.kind == "bus_error":
                 log.warning("CAN error frame received (id %#x)", ev.data.get("id", 0))
+
+    def _on_status(self, data: dict[str, Any]) -> None:
+        assert self.link is not None
+        mode = data["signals"].get("follow_mode")
+        if mode != self.robot_mode:
+            self.robot_mode = mode
+            self.link.robot_sets_w_o = mode == AUTO_MODE  # no w_o reconciling against the robot's own
+            steer = steering(self.cfg.policy.steer, mode)
+            if steer != self.steer:
+                self.steer = steer
+                log.info("robot node %d in %s mode: swipes now move the %s", self.link.node, mode,
+                         "clearance target" if steer == TARGET else "repulsive weight w_o")
+                self.out.emit({"event": "steer", "frame": self.frame_index, "t": _r(self.t), "steer": steer,
+                               "follow_mode": mode})
+        if data["changed"]:
+            self.applied_w_o = data["w_o"]
+            # auto mode: the robot's controller moves w_o at every planner step
+            (log.debug if mode == AUTO_MODE else log.info)(
+                "robot node %d applies w_o %.3f%s", self.link.node, data["w_o"],
+                " (its own, auto mode)" if mode == AUTO_MODE else "")
+            self.out.emit({"event": "robot_w_o", "frame": self.frame_index, "t": _r(self.t),
+                           "w_o": data["w_o"], "state": data["signals"].get("state"),
+                           "heartbeat_ok": data["signals"].get("heartbeat_ok"), "follow_mode": mode,
+                           "target": self.applied_target})
+
+    def _on_nav_status(self, t_rx: float, data: dict[str, Any]) -> None:
+        assert self.link is not None
+        sig = data["signals"]
+        if data["changed"]:
+            self.applied_target = data["target"]
+            log.info("robot node %d holds clearance target %.3f m (w_o in force %s)", self.link.node,
+                     data["target"], "?" if self.applied_w_o is None else f"{self.applied_w_o:.3f}")
+            self.out.emit({"event": "robot_target", "frame": self.frame_index, "t": _r(self.t),
+                           "target": data["target"], "w_o": self.applied_w_o, "follow_mode": self.robot_mode,
+                           "nav_state": sig.get("nav_state"), "clearance": sig.get("clearance")})
+        # the robot's word is the base of the next swipe, unless a send of
+        # ours is still on its way (or the report is older than that send)
+        if data["settled"] and t_rx >= self.link.last_target_send and self.target_policy.adopt(data["target"]):
+            log.info("robot node %d clearance target %.3f m: swipes step from it", self.link.node, data["target"])
+
+    def _swipe_target(self, ev: SwipeEvent) -> None:
+        change = self.target_policy.apply(ev.direction)
+        log.info("frame %d t=%.3f: swipe %s -> clearance target %.3f m%s", ev.frame, ev.t, ev.direction,
+                 change.value, " (clamped)" if change.clamped else "")
+        if not change.changed:
+            return
+        sent = self.link.set_clearance_target(change.value) if self.link is not None else False
+        self.result.target = change.value
+        self.out.emit({"event": "target", "frame": ev.frame, "t": _r(ev.t), "target": change.value,
+                       "previous": change.previous, "clamped": change.clamped, "sent": sent,
+                       "w_o": self.applied_w_o, **({"dry_run": True} if self.link is None else {})})
 
     def _service_link(self) -> None:
         if self.link is not None:
@@ -154,11 +208,14 @@ class Daemon:
             return
         self.overlay.add(ev)
         self.result.swipes += 1
-        change = self.policy.apply(ev.direction)
         W = float(self.source.width or 1)
         self.out.emit({"event": "swipe", "frame": ev.frame, "t": _r(ev.t), "direction": ev.direction,
                        "x": _r(ev.x, 1), "y": _r(ev.y, 1), "dx": _r(ev.dx / W), "speed": _r(ev.speed, 2),
-                       "duration": _r(ev.duration)})
+                       "duration": _r(ev.duration), "steer": self.steer})
+        if self.steer == TARGET:
+            self._swipe_target(ev)
+            return
+        change = self.policy.apply(ev.direction)
         log.info("frame %d t=%.3f: swipe %s -> w_o %.3f%s", ev.frame, ev.t, ev.direction, change.value,
                  " (clamped)" if change.clamped else "")
         if not change.changed:
@@ -173,11 +230,13 @@ class Daemon:
     def run(self) -> RunResult:
         src = self.source
         if self.link is not None:
-            self.link.set_w_o(self.policy.value)  # the robot starts from ours
+            if self.steer == W_O:
+                self.link.set_w_o(self.policy.value)  # the robot starts from ours
             self.link.poll()
         self.out.emit({"event": "start", "t": 0.0, "w_o": self.policy.value,
                        "source": str(getattr(src, "path", getattr(src, "spec", "?"))),
-                       "fps": _r(getattr(src, "fps", 0.0), 2), "dry_run": self.link is None})
+                       "fps": _r(getattr(src, "fps", 0.0), 2), "dry_run": self.link is None,
+                       "steer": self.steer, "target": self.target_policy.value})
         wall0 = time.monotonic()
         try:
             while not self.stop.is_set():
@@ -239,7 +298,8 @@ class Daemon:
         self.result.w_o = self.policy.value
         self.out.emit({"event": "end", "frame": self.frame_index, "t": _r(self.t), "frames": self.result.frames,
                        "swipes": self.result.swipes, "w_o": self.policy.value,
-                       "applied_w_o": self.applied_w_o})
+                       "applied_w_o": self.applied_w_o, "steer": self.steer, "target": self.target_policy.value,
+                       "applied_target": self.applied_target})
         return self.result
 
 
@@ -250,6 +310,12 @@ weight w_o (paper eq. 10, Figure 4): a swipe to the right raises w_o, a swipe
 to the left lowers it. Each change goes to the robot as a SetWeights frame
 (set_w_o=1) over CAN; an operator Heartbeat is sent while frames arrive, and
 the robot's Status (the w_o it applied) and CommandReject frames are reported.
+
+In the robot's auto mode (Status follow_mode auto, or --steer target) the
+robot sets w_o itself and a swipe moves its clearance target instead (right:
+farther from obstacles, left: closer, by policy.clearance_step, from the
+target its NavStatus reports), sent as SetNavParams with only
+set_clearance_target; both the target and the w_o in force are reported.
 
   gesture-daemon --camera 0 --interface socketcan --channel can0
   gesture-daemon --video clip.avi --dry-run --json --fast
@@ -263,7 +329,9 @@ EPILOG = CAN_HELP + """
 Output: --json prints one JSON object per line on stdout: start, swipe
 (frame, t, direction, ...), w_o (frame, t, w_o, previous, clamped, sent),
 robot_w_o (the w_o the robot reports in Status), reject (CommandReject), can
-(link down/up), end. Logs go to stderr.
+(link down/up), end; in auto mode also steer (what swipes change now), target
+(frame, t, target, previous, clamped, sent, w_o) and robot_target (the target
+in NavStatus, with the w_o in force). Logs go to stderr.
 
 Exit status: 0 at the end of a video or on SIGINT/SIGTERM; 1 when the camera
 cannot be opened within --camera-retries; 2 for a bad option, config value or
@@ -304,6 +372,9 @@ def build_parser() -> ArgParser:
                          "swipes, w_o, every CAN frame raw and decoded, pose and map (default record.session)")
     ap.add_argument("--mirror", action="store_true", default=None,
                     help="flip frames left-right first (camera facing the operator: right = operator's right)")
+    ap.add_argument("--steer", choices=("robot", "w_o", "target"),
+                    help="what a swipe changes: robot (the clearance target while the robot reports auto "
+                         "mode, else w_o), w_o, or target (auto mode forced); default policy.steer (robot)")
     ap.add_argument("--linger", type=nonneg_float, default=0.0, metavar="S",
                     help="at the end of a video keep heartbeating (and reporting robot frames) S more seconds "
                          "before exiting (default 0)")
@@ -363,6 +434,8 @@ def effective_config(args: Any) -> DaemonConfig:
         cfg.can.bitrate = args.bitrate
     if args.node is not None:
         cfg.can.node = args.node
+    if args.steer:
+        cfg.policy.steer = args.steer
     if cfg.can.interface:
         from .cli import interface_name
         import argparse

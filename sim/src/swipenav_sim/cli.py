@@ -79,6 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="body radius [m] the clearance is measured for (default: the scenario's "
                         "[robot] body_radius, else the firmware default 0.2; 0: the robot's centre)")
     r.add_argument("--plot", action="store_true", help="also write DIR/path.png")
+    r.add_argument("--mcap", action="store_true",
+                   help="also write DIR/run_<engine>.mcap for Foxglove: every CAN frame, pose, map, w_o, trace")
     _common(r)
     return ap
 
@@ -120,6 +122,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                               sil=args.sil, trace_every=args.trace_every) for e in engines}
         doc = _metrics_doc(sc, runs, radius)
         (args.out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+        if args.mcap:
+            from .mcap_run import write_runs
+            for p in write_runs(args.out, sc, compiled, runs).values():
+                log.info("wrote %s", p)
         if args.plot:
             from .plot import plot_run
             styles = {"sil": "-", "reference": "--"}
