@@ -22,7 +22,10 @@
 #include "fx.h"
 #include "planner.h"
 
-typedef enum { FOLLOW_PAPER = 1, FOLLOW_PRACTICAL = 2 } follow_mode_t;
+/* Command.follow_mode / Status.follow_mode of the DBC. robust and auto are
+ * driven by nav.c (docs/navigation.md); follower_step serves paper and
+ * practical. */
+typedef enum { FOLLOW_PAPER = 1, FOLLOW_PRACTICAL = 2, FOLLOW_ROBUST = 3, FOLLOW_AUTO = 4 } follow_mode_t;
 
 typedef struct {
     fx_t k_q_mps;            /* K_q of eq. (16) [m/s] */
@@ -39,6 +42,11 @@ typedef struct {
     fx_t v_right_mps, v_left_mps; /* eq. (18) */
     bool at_goal;            /* inside goal tolerance: all outputs 0 */
 } follower_output_t;
+
+/* Cruise speed with the practical-mode slow-down near the goal: K_q, or
+ * max(min_speed, K_q d / slow_radius) inside slow_radius (robust and auto
+ * use it too). */
+fx_t follower_slowed_speed(const follower_params_t *params, fx_t dist_to_goal_m);
 
 /* dir: unit direction from planner_direction(); have_dir false -> stop. */
 void follower_step(const follower_params_t *params, follow_mode_t mode,

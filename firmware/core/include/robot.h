@@ -20,6 +20,7 @@
 #include "follower.h"
 #include "wheel_pi.h"
 #include "odometry.h"
+#include "nav.h"
 
 #define ROBOT_NODE_ID_MAX 63u
 
@@ -59,6 +60,9 @@ typedef struct {
     fx_t default_w_o;                /* eq. (10); also the value after heartbeat loss */
     follower_params_t follower;
     follow_mode_t default_follow_mode;
+    /* body, clearance floor, robust / auto (docs/navigation.md); SetNavParams
+     * changes the robot's copy at run time */
+    nav_params_t nav;
     /* operator heartbeat watchdog */
     uint16_t heartbeat_timeout_ms;
     /* telemetry periods */
@@ -66,6 +70,7 @@ typedef struct {
     uint16_t pose_period_ms;
     uint16_t velocity_period_ms;
     uint16_t bus_health_period_ms;
+    uint16_t nav_status_period_ms;
 } robot_config_t;
 
 void robot_config_default(robot_config_t *cfg);
@@ -123,6 +128,11 @@ void robot_set_can_health(robot_t *robot, const can_health_t *health);
 
 /* The port reports that the last reset was caused by its hardware watchdog. */
 void robot_note_watchdog_reset(robot_t *robot);
+
+/* The work that runs outside the 1 ms tick: a pending guide plan (robust,
+ * auto). The port calls it from its main loop, the SIL after every tick.
+ * Returns true when it planned. */
+bool robot_background(robot_t *robot);
 
 /* Set the odometry pose (the SIL at start-up: its plant may start anywhere). */
 void robot_set_pose(robot_t *robot, fx_t x_m, fx_t y_m, fx_t theta_rad);

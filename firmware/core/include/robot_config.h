@@ -65,6 +65,13 @@
 #define ROBOT_CFG_MIN_SPEED_MPS ROBOT_FX_RATIO(5, 100)    /* practical mode: at least 0.05 m/s */
 #define ROBOT_CFG_FOLLOW_MODE FOLLOW_PAPER                /* v = K_q (eq. 16) as printed */
 
+/* ---- body, clearance floor, robust / auto (docs/navigation.md section 1) */
+#define ROBOT_CFG_BODY_RADIUS_M ROBOT_FX_RATIO(20, 100)      /* r_b = 0.2 m: wheel base 0.3 m + tyres + frame */
+#define ROBOT_CFG_CLEARANCE_MARGIN_M ROBOT_FX_RATIO(5, 100)  /* floor m = 0.05 m, every mode */
+#define ROBOT_CFG_CLEARANCE_TARGET_M ROBOT_FX_RATIO(10, 100) /* c* = 0.10 m: auto holds it, robust prefers it */
+#define ROBOT_CFG_AUTO_W_O_MIN ROBOT_FX_RATIO(2, 10)         /* auto's w_o bounds */
+#define ROBOT_CFG_AUTO_W_O_MAX ROBOT_FX_RATIO(5, 1)
+
 /* ---- operator heartbeat watchdog (ODrive-style, NOTES 7) */
 #define ROBOT_CFG_HEARTBEAT_TIMEOUT_MS 500u        /* w_o -> default after 500 ms without Heartbeat */
 
@@ -74,6 +81,7 @@
 #define ROBOT_CFG_POSE_PERIOD_MS 20u
 #define ROBOT_CFG_VELOCITY_PERIOD_MS 20u
 #define ROBOT_CFG_BUS_HEALTH_PERIOD_MS 1000u
+#define ROBOT_CFG_NAV_STATUS_PERIOD_MS 100u
 
 /* ---- drive fault detection (compile-time, robot.c) */
 /* fault_drive_saturated: a wheel PI output clipped for this long without a

@@ -24,6 +24,7 @@
 #include "follower.h"
 #include "wheel_pi.h"
 #include "odometry.h"
+#include "nav.h"
 
 /* Bits of robot.staged: weights received, applied at the next planner step. */
 #define ROBOT_STAGED_W_O 1u
@@ -56,6 +57,11 @@ struct robot {
     bool goal_set;
     obstacle_table_t obstacles;
 
+    /* body, floor, robust / auto (nav.h) */
+    nav_params_t nav_params;       /* in force (cfg.nav, then SetNavParams) */
+    nav_sense_t sense;             /* last planner step's near obstacles */
+    nav_t nav;
+
     /* operator heartbeat watchdog */
     bool watchdog_armed;
     bool heartbeat_ok;
@@ -69,7 +75,7 @@ struct robot {
     bool status_now;               /* send Status in this tick (weights applied) */
 
     /* telemetry: ticks since each frame was last sent */
-    uint16_t since_status, since_pose, since_velocity, since_bus_health;
+    uint16_t since_status, since_pose, since_velocity, since_bus_health, since_nav_status;
 };
 
 #endif

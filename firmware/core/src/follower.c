@@ -66,6 +66,14 @@ static fx_t slowed_speed(fx_t k_q, fx_t dist, fx_t slow_radius, fx_t min_speed)
     return v < min_speed ? min_speed : v;
 }
 
+fx_t follower_slowed_speed(const follower_params_t *params, fx_t dist_to_goal_m)
+{
+    if (params->slow_radius_m > 0 && dist_to_goal_m < params->slow_radius_m) {
+        return slowed_speed(params->k_q_mps, dist_to_goal_m, params->slow_radius_m, params->min_speed_mps);
+    }
+    return params->k_q_mps;
+}
+
 void follower_step(const follower_params_t *params, follow_mode_t mode,
                    bool have_dir, fx_unit_vec2_t dir, fx_t theta_rad,
                    fx_t dist_to_goal_m, follower_output_t *out)

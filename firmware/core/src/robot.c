@@ -62,11 +62,26 @@ void robot_config_default(robot_config_t *cfg)
     cfg->follower.slow_radius_m = ROBOT_CFG_SLOW_RADIUS_M;
     cfg->follower.min_speed_mps = ROBOT_CFG_MIN_SPEED_MPS;
     cfg->default_follow_mode = ROBOT_CFG_FOLLOW_MODE;
+    cfg->nav.body_radius_m = ROBOT_CFG_BODY_RADIUS_M;
+    cfg->nav.margin_m = ROBOT_CFG_CLEARANCE_MARGIN_M;
+    cfg->nav.target_m = ROBOT_CFG_CLEARANCE_TARGET_M;
+    cfg->nav.w_o_min = ROBOT_CFG_AUTO_W_O_MIN;
+    cfg->nav.w_o_max = ROBOT_CFG_AUTO_W_O_MAX;
     cfg->heartbeat_timeout_ms = (uint16_t)ROBOT_CFG_HEARTBEAT_TIMEOUT_MS;
     cfg->status_period_ms = (uint16_t)ROBOT_CFG_STATUS_PERIOD_MS;
     cfg->pose_period_ms = (uint16_t)ROBOT_CFG_POSE_PERIOD_MS;
     cfg->velocity_period_ms = (uint16_t)ROBOT_CFG_VELOCITY_PERIOD_MS;
     cfg->bus_health_period_ms = (uint16_t)ROBOT_CFG_BUS_HEALTH_PERIOD_MS;
+    cfg->nav_status_period_ms = (uint16_t)ROBOT_CFG_NAV_STATUS_PERIOD_MS;
+}
+
+bool robot_nav_params_valid(const nav_params_t *p)
+{
+    /* the DBC ranges of SetNavParams and its cross-field rules */
+    return p->body_radius_m >= ROBOT_FX_RATIO(5, 100) && p->body_radius_m <= ROBOT_FX_RATIO(1, 1) &&
+           p->margin_m >= 0 && p->margin_m <= ROBOT_FX_RATIO(5, 10) && p->target_m >= p->margin_m &&
+           p->target_m <= ROBOT_FX_RATIO(2, 1) && p->w_o_min >= 0 && p->w_o_min <= p->w_o_max &&
+           p->w_o_max <= ROBOT_FX_RATIO(50, 1);
 }
 
 /* The ranges below are what the fixed-point code is proven for (see
@@ -101,7 +116,10 @@ static bool config_valid(const robot_config_t *c)
         c->follower.min_speed_mps < 0 || c->follower.min_speed_mps > c->follower.k_q_mps) {
         return false;
     }
-    if (c->default_follow_mode != FOLLOW_PAPER && c->default_follow_mode != FOLLOW_PRACTICAL) {
+    if (c->default_follow_mode < FOLLOW_PAPER || c->default_follow_mode > FOLLOW_AUTO) {
+        return false;
+    }
+    if (!robot_nav_params_valid(&c->nav)) {
         return false;
     }
     if (c->heartbeat_timeout_ms == 0u) {
@@ -135,6 +153,8 @@ int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal
     robot->w_o = cfg->default_w_o;
     robot->w_g = cfg->default_w_g;
     obstacle_table_clear(&robot->obstacles);
+    robot->nav_params = cfg->nav;
+    robot->sense.clearance_m = NAV_CLEARANCE_NONE_M;
     wheel_pi_reset(&robot->pi_r);
     wheel_pi_reset(&robot->pi_l);
     robot->hal.encoder_read(robot->hal.ctx, &cr, &cl);
@@ -151,6 +171,7 @@ int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal
     robot->since_velocity = telemetry_phase(cfg->velocity_period_ms, 13u);
     robot->since_status = telemetry_phase(cfg->status_period_ms, 5u);
     robot->since_bus_health = telemetry_phase(cfg->bus_health_period_ms, 7u);
+    robot->since_nav_status = telemetry_phase(cfg->nav_status_period_ms, 57u);
     robot->hal.motor_set_voltage(robot->hal.ctx, 0, 0);
     return 0;
 }
@@ -164,10 +185,21 @@ static void zero_drive(robot_t *robot)
     memset(&robot->follow, 0, sizeof(robot->follow));
 }
 
+static bool nav_mode(follow_mode_t m)
+{
+    return m == FOLLOW_ROBUST || m == FOLLOW_AUTO;
+}
+
 void robot_do_start(robot_t *robot, follow_mode_t mode_or_0)
 {
-    if (mode_or_0 == FOLLOW_PAPER || mode_or_0 == FOLLOW_PRACTICAL) {
+    if (mode_or_0 >= FOLLOW_PAPER && mode_or_0 <= FOLLOW_AUTO) {
         robot->follow_mode = mode_or_0;
+    }
+    if (nav_mode(robot->follow_mode)) {
+        nav_begin(&robot->nav); /* plan from here, then follow */
+    } else {
+        robot->nav.state = NAV_OFF;
+        robot->nav.reason = NAV_REASON_NONE;
     }
     if (robot->state != ROBOT_STATE_RUNNING) {
         wheel_pi_reset(&robot->pi_r);
@@ -200,6 +232,9 @@ void robot_do_reset(robot_t *robot)
     robot->faults = 0;
     robot->saturated_ms = 0;
     robot->stalled_ms = 0;
+    robot->nav.state = NAV_OFF;
+    robot->nav.reason = NAV_REASON_NONE;
+    robot->nav.have_path = false;
 }
 
 void robot_heartbeat_received(robot_t *robot)
@@ -261,15 +296,60 @@ static void planner_step(robot_t *robot)
         robot->staged = 0;
         robot->status_now = true; /* the host times the round trip on it */
     }
+    const fx_vec2_t goal = { robot->goal_x_m, robot->goal_y_m };
+    const fx_vec2_t pos = { robot->odo.x_m, robot->odo.y_m };
+    /* body clearance of every near obstacle: the floor, NavStatus (section 6) */
+    nav_sense(&robot->obstacles, pos, robot->nav_params.body_radius_m, &robot->sense);
+    robot->nav.floor_active = false;
     if (robot->state != ROBOT_STATE_RUNNING) {
         return;
     }
-    const fx_vec2_t goal = { robot->goal_x_m, robot->goal_y_m };
-    const fx_vec2_t pos = { robot->odo.x_m, robot->odo.y_m };
-    fx_unit_vec2_t dir = { 0, 0 };
-    const bool have_dir = planner_direction(&robot->obstacles, goal, robot->w_g, robot->w_o, pos, &dir);
-    follower_step(&robot->cfg.follower, robot->follow_mode, have_dir, dir, robot->odo.theta_rad,
-                  goal_distance(robot), &robot->follow);
+    if (nav_mode(robot->follow_mode)) {
+        nav_input_t in;
+        in.pos = pos;
+        in.theta_rad = robot->odo.theta_rad;
+        fx_sincos(robot->odo.theta_rad, &in.sin_th, &in.cos_th);
+        in.goal = goal;
+        in.dist_goal_m = goal_distance(robot);
+        in.w_g = robot->w_g;
+        in.w_o = robot->w_o;
+        in.period_ms = robot->cfg.planner_divider;
+        in.fp = &robot->cfg.follower;
+        in.params = &robot->nav_params;
+        in.table = &robot->obstacles;
+        in.sense = &robot->sense;
+        if (nav_step(&robot->nav, &in, &robot->follow) == NAV_UNREACHABLE) {
+            zero_drive(robot);
+            robot->state = ROBOT_STATE_UNREACHABLE;
+            robot->status_now = true;
+            return;
+        }
+        if (robot->follow_mode == FOLLOW_AUTO) {
+            /* section 8, after this step's following: the w_o of the next */
+            robot->w_o = nav_auto_w_o(robot->w_o, robot->sense.clearance_m, &robot->nav_params,
+                                      robot->cfg.planner_divider);
+        }
+    } else {
+        fx_unit_vec2_t dir = { 0, 0 };
+        const bool have_dir = planner_direction(&robot->obstacles, goal, robot->w_g, robot->w_o, pos, &dir);
+        follower_step(&robot->cfg.follower, robot->follow_mode, have_dir, dir, robot->odo.theta_rad,
+                      goal_distance(robot), &robot->follow);
+        if (robot->sense.count > 0u && !robot->follow.at_goal) {
+            /* the clearance floor holds in paper and practical mode too;
+             * the planner itself keeps the paper's point robot */
+            fx_unit_t s, c;
+            bool limited;
+            fx_t v;
+            fx_sincos(robot->odo.theta_rad, &s, &c);
+            v = nav_floor_speed(&robot->sense, robot->follow.v_mps, c, s, robot->nav_params.margin_m, &limited);
+            if (limited) {
+                robot->nav.floor_active = true;
+                robot->follow.v_mps = v;
+                robot->follow.v_right_mps = v + robot->follow.dv_mps;
+                robot->follow.v_left_mps = v - robot->follow.dv_mps;
+            }
+        }
+    }
     if (robot->follow.at_goal) {
         zero_drive(robot);
         robot->follow.at_goal = true;
@@ -285,7 +365,7 @@ static void planner_step(robot_t *robot)
 static void drive(robot_t *robot)
 {
     const bool active = robot->state == ROBOT_STATE_RUNNING || robot->state == ROBOT_STATE_GOAL_REACHED ||
-                        robot->state == ROBOT_STATE_STOPPED;
+                        robot->state == ROBOT_STATE_STOPPED || robot->state == ROBOT_STATE_UNREACHABLE;
     if (!active) {
         wheel_pi_reset(&robot->pi_r);
         wheel_pi_reset(&robot->pi_l);
@@ -366,6 +446,9 @@ static void telemetry(robot_t *robot)
     if (due(&robot->since_bus_health, robot->cfg.bus_health_period_ms)) {
         robot_send_bus_health(robot);
     }
+    if (due(&robot->since_nav_status, robot->cfg.nav_status_period_ms)) {
+        robot_send_nav_status(robot);
+    }
 }
 
 void robot_tick(robot_t *robot)
@@ -406,6 +489,11 @@ void robot_note_watchdog_reset(robot_t *robot)
     robot->faults |= ROBOT_FAULT_WATCHDOG_RESET;
 }
 
+bool robot_background(robot_t *robot)
+{
+    return nav_background(&robot->nav);
+}
+
 void robot_set_pose(robot_t *robot, fx_t x_m, fx_t y_m, fx_t theta_rad)
 {
     odometry_set_pose(&robot->odo, x_m, y_m, theta_rad);
@@ -438,8 +526,8 @@ void robot_get_snapshot(const robot_t *robot, robot_snapshot_t *out)
     out->watchdog_armed = robot->watchdog_armed;
     out->faults = robot->faults;
     out->reject_count = robot->reject_count;
-    out->nav_state = 0;
-    out->unreachable_reason = 0;
-    out->clearance_m = ROBOT_FX_RATIO(65535, 1000); /* none within the sense range */
-    out->clearance_target_m = 0;
+    out->nav_state = robot->nav.state;
+    out->unreachable_reason = robot->nav.reason;
+    out->clearance_m = robot->sense.clearance_m;
+    out->clearance_target_m = robot->nav_params.target_m;
 }

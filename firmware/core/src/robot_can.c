@@ -34,6 +34,8 @@ enum { SIG_SG_X = 0, SIG_SG_Y = 1 };
 enum { SIG_OS_INDEX = 0, SIG_OS_SHAPE = 1, SIG_OS_X = 2, SIG_OS_Y = 3, SIG_OS_HALF_X = 4, SIG_OS_HALF_Y = 5 };
 enum { SIG_OR_INDEX = 0, SIG_OR_ALL = 1 };
 enum { SIG_CMD_COMMAND = 0, SIG_CMD_FOLLOW_MODE = 1 };
+enum { SIG_NP_BODY_RADIUS = 0, SIG_NP_MARGIN = 1, SIG_NP_TARGET = 2, SIG_NP_W_O_MIN = 3, SIG_NP_W_O_MAX = 4,
+       SIG_NP_SET_BODY = 5, SIG_NP_SET_MARGIN = 6, SIG_NP_SET_TARGET = 7, SIG_NP_SET_BOUNDS = 8 };
 
 /* ------------------------------------------------------------- helpers */
 
@@ -181,6 +183,7 @@ static int on_set_goal(robot_t *robot, const can_frame_t *f, reject_reason_t *re
     robot->goal_x_m = robot_raw_to_fx(m.goal_x, 1000);
     robot->goal_y_m = robot_raw_to_fx(m.goal_y, 1000);
     robot->goal_set = true;
+    nav_request_plan(&robot->nav);
     return 0;
 }
 
@@ -229,6 +232,7 @@ static int on_obstacle_set(robot_t *robot, const can_frame_t *f, reject_reason_t
     ob.half_x_m = robot_raw_to_fx(m.half_x, 1000);
     ob.half_y_m = robot_raw_to_fx(m.half_y, 1000);
     obstacle_table_set(&robot->obstacles, m.index, &ob);
+    nav_request_plan(&robot->nav);
     return 0;
 }
 
@@ -254,6 +258,7 @@ static int on_obstacle_remove(robot_t *robot, const can_frame_t *f, reject_reaso
             return -1;
         }
         obstacle_table_clear(&robot->obstacles);
+        nav_request_plan(&robot->nav);
         return 0;
     }
     if (!robot->obstacles.entry[m.index].used) {
@@ -262,6 +267,7 @@ static int on_obstacle_remove(robot_t *robot, const can_frame_t *f, reject_reaso
         return -1;
     }
     (void)obstacle_table_remove(&robot->obstacles, m.index);
+    nav_request_plan(&robot->nav);
     return 0;
 }
 
@@ -310,6 +316,66 @@ static int on_heartbeat(robot_t *robot, const can_frame_t *f, reject_reason_t *r
     return 0;
 }
 
+/* SetNavParams: each selected field range-checked (the DBC limits), then
+ * the cross-field rules on the result (margin <= target: reported on
+ * clearance_target; w_o_min <= w_o_max: on w_o_max); applied at once. */
+static int on_set_nav_params(robot_t *robot, const can_frame_t *f, reject_reason_t *reason, uint8_t *signal)
+{
+    struct swipenav_can_set_nav_params_t m;
+    nav_params_t p = robot->nav_params;
+    (void)swipenav_can_set_nav_params_unpack(&m, f->data, f->dlc);
+    if (m.set_body_radius != 0u && !swipenav_can_set_nav_params_body_radius_is_in_range(m.body_radius)) {
+        *signal = SIG_NP_BODY_RADIUS;
+    } else if (m.set_clearance_margin != 0u &&
+               !swipenav_can_set_nav_params_clearance_margin_is_in_range(m.clearance_margin)) {
+        *signal = SIG_NP_MARGIN;
+    } else if (m.set_clearance_target != 0u &&
+               !swipenav_can_set_nav_params_clearance_target_is_in_range(m.clearance_target)) {
+        *signal = SIG_NP_TARGET;
+    } else if (m.set_w_o_bounds != 0u && !swipenav_can_set_nav_params_w_o_min_is_in_range(m.w_o_min)) {
+        *signal = SIG_NP_W_O_MIN;
+    } else if (m.set_w_o_bounds != 0u && !swipenav_can_set_nav_params_w_o_max_is_in_range(m.w_o_max)) {
+        *signal = SIG_NP_W_O_MAX;
+    } else {
+        *signal = SIGNAL_NONE;
+    }
+    if (*signal != SIGNAL_NONE) {
+        *reason = REJECT_OUT_OF_RANGE;
+        return -1;
+    }
+    if (m.set_body_radius == 0u && m.set_clearance_margin == 0u && m.set_clearance_target == 0u &&
+        m.set_w_o_bounds == 0u) {
+        *reason = REJECT_NOTHING_SELECTED;
+        return -1;
+    }
+    if (m.set_body_radius != 0u) {
+        p.body_radius_m = robot_raw_to_fx(m.body_radius, 1000);
+    }
+    if (m.set_clearance_margin != 0u) {
+        p.margin_m = robot_raw_to_fx(m.clearance_margin, 1000);
+    }
+    if (m.set_clearance_target != 0u) {
+        p.target_m = robot_raw_to_fx(m.clearance_target, 1000);
+    }
+    if (m.set_w_o_bounds != 0u) {
+        p.w_o_min = robot_raw_to_fx(m.w_o_min, 20);
+        p.w_o_max = robot_raw_to_fx(m.w_o_max, 20);
+    }
+    if (p.target_m < p.margin_m) {
+        *reason = REJECT_OUT_OF_RANGE;
+        *signal = SIG_NP_TARGET;
+        return -1;
+    }
+    if (p.w_o_min > p.w_o_max) {
+        *reason = REJECT_OUT_OF_RANGE;
+        *signal = SIG_NP_W_O_MAX;
+        return -1;
+    }
+    robot->nav_params = p;
+    nav_request_plan(&robot->nav);
+    return 0;
+}
+
 typedef int (*command_handler_t)(robot_t *, const can_frame_t *, reject_reason_t *, uint8_t *);
 
 typedef struct {
@@ -325,6 +391,7 @@ static const command_entry_t commands[] = {
     { SWIPENAV_CAN_OBSTACLE_REMOVE_FRAME_ID, SWIPENAV_CAN_OBSTACLE_REMOVE_LENGTH, on_obstacle_remove },
     { SWIPENAV_CAN_COMMAND_FRAME_ID, SWIPENAV_CAN_COMMAND_LENGTH, on_command },
     { SWIPENAV_CAN_HEARTBEAT_FRAME_ID, SWIPENAV_CAN_HEARTBEAT_LENGTH, on_heartbeat },
+    { SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID, SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH, on_set_nav_params },
 };
 
 void robot_on_can_frame(robot_t *robot, const can_frame_t *frame)
@@ -366,6 +433,7 @@ void robot_send_status(robot_t *robot)
     m.watchdog_armed = robot->watchdog_armed ? 1u : 0u;
     m.w_o = satu16(robot_fx_to_raw(robot->w_o, 1000), 50000);
     m.obstacle_count = robot->obstacles.count;
+    m.unreachable_reason = robot->state == ROBOT_STATE_UNREACHABLE ? robot->nav.reason : 0u;
     m.fault_heartbeat_lost = (robot->faults & ROBOT_FAULT_HEARTBEAT_LOST) ? 1u : 0u;
     m.fault_can_error = (robot->faults & ROBOT_FAULT_CAN_ERROR) ? 1u : 0u;
     m.fault_can_bus_off = (robot->faults & ROBOT_FAULT_CAN_BUS_OFF) ? 1u : 0u;
@@ -422,5 +490,24 @@ void robot_send_bus_health(robot_t *robot)
     m.rx_dropped = robot->can_health.rx_dropped;
     if (swipenav_can_bus_health_pack(buf, &m, sizeof(buf)) == (int)sizeof(buf)) {
         robot_send(robot, SWIPENAV_CAN_BUS_HEALTH_FRAME_ID, buf, (uint8_t)sizeof(buf));
+    }
+}
+
+void robot_send_nav_status(robot_t *robot)
+{
+    struct swipenav_can_nav_status_t m = { 0 };
+    uint8_t buf[SWIPENAV_CAN_NAV_STATUS_LENGTH];
+    const bool nav_on = robot->follow_mode == FOLLOW_ROBUST || robot->follow_mode == FOLLOW_AUTO;
+    m.nav_state = nav_on ? robot->nav.state : (uint8_t)NAV_OFF;
+    m.floor_active = robot->nav.floor_active ? 1u : 0u;
+    m.waypoint_index = nav_on && robot->nav.have_path ? robot->nav.wp_index : 0u;
+    m.waypoint_count = nav_on && robot->nav.have_path ? robot->nav.path.count : 0u;
+    m.clearance = satu16(robot_fx_to_raw(robot->sense.clearance_m, 1000), 65535);
+    m.clearance_target = satu16(robot_fx_to_raw(robot->nav_params.target_m, 1000), 2000);
+    m.body_radius = satu16(robot_fx_to_raw(robot->nav_params.body_radius_m, 1000), 1000);
+    m.escapes = robot->nav.escapes;
+    m.plans = robot->nav.plans;
+    if (swipenav_can_nav_status_pack(buf, &m, sizeof(buf)) == (int)sizeof(buf)) {
+        robot_send(robot, SWIPENAV_CAN_NAV_STATUS_FRAME_ID, buf, (uint8_t)sizeof(buf));
     }
 }

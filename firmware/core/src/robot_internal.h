@@ -20,6 +20,9 @@ void robot_send_status(robot_t *robot);
 void robot_send_pose(robot_t *robot);
 void robot_send_velocity(robot_t *robot);
 void robot_send_bus_health(robot_t *robot);
+void robot_send_nav_status(robot_t *robot);
+/* The DBC ranges and cross-field rules of SetNavParams. */
+bool robot_nav_params_valid(const nav_params_t *p);
 
 /* Accepted commands (robot.c). */
 void robot_do_start(robot_t *robot, follow_mode_t mode_or_0);

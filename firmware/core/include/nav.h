@@ -1,0 +1,142 @@
+/*
+ * nav.h - what a robot needs beyond the paper's point robot
+ * (docs/navigation.md is the specification):
+ *   - body clearance to every obstacle (nav_sense) and the clearance floor
+ *     that holds in every mode (nav_floor_speed, section 6);
+ *   - robust / auto following of the guide path (guide.h) with an attractive
+ *     potential toward the next waypoint and a bounded (FIRAS) repulsion,
+ *     the progress watchdog and escapes, and auto's w_o (sections 5, 7, 8).
+ *
+ * Formats: fx_t Q16.16 (m, m/s, rad, weights), unit vectors Q2.30, times in
+ * ms. Integer only, no heap, no division in the 100 Hz path (reciprocals by
+ * fx_recip32_norm).
+ */
+#ifndef SWIPENAV_NAV_H
+#define SWIPENAV_NAV_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "follower.h"
+#include "fx.h"
+#include "guide.h"
+#include "planner.h"
+
+/* NavStatus.nav_state */
+typedef enum {
+    NAV_OFF = 0,        /* paper / practical, or not running */
+    NAV_TRACKING = 1,   /* following the guide path */
+    NAV_ESCAPING = 2,   /* local-minimum escape: repulsion off, fresh plan */
+    NAV_FLOOR_HOLD = 3, /* the clearance floor holds the robot (v = 0) */
+    NAV_UNREACHABLE = 4,
+    NAV_PLANNING = 5    /* waiting for the first plan */
+} nav_state_t;
+
+/* Status.unreachable_reason */
+typedef enum {
+    NAV_REASON_NONE = 0,
+    NAV_REASON_GOAL_IN_OBSTACLE = 1,
+    NAV_REASON_NO_PATH = 2,
+    NAV_REASON_NO_PROGRESS = 3
+} nav_unreachable_t;
+
+/* Constants of docs/navigation.md section 1 (Q16.16 unless stated). */
+#define NAV_SWITCH_RADIUS_M ((fx_t)5243)     /* 0.08 m (5242.88) */
+#define NAV_K_REP ((fx_t)3277)               /* 0.05 m^3 (3276.8) */
+#define NAV_C_MIN_M ((fx_t)655)              /* 0.01 m */
+#define NAV_FLOOR_ALPHA ((fx_t)(4 * 65536))  /* 4 1/s */
+#define NAV_FLOOR_BUFFER_M ((fx_t)655)       /* 0.01 m */
+#define NAV_SENSE_RANGE_M ((fx_t)65536)      /* 1.0 m */
+#define NAV_STUCK_MS 3000u
+#define NAV_GIVE_UP_MS 15000u
+#define NAV_PROGRESS_M ((fx_t)3277)          /* 0.05 m */
+#define NAV_ESCAPE_MS 3000u
+#define NAV_AUTO_GAIN ((fx_t)(200 * 65536))  /* 200 1/(m s) */
+/* Clearance reported when no obstacle is within the sense range: 65.535 m,
+ * the largest NavStatus.clearance. */
+#define NAV_CLEARANCE_NONE_M ((fx_t)4294902)
+
+typedef struct {
+    fx_t body_radius_m;   /* r_b */
+    fx_t margin_m;        /* clearance floor m */
+    fx_t target_m;        /* clearance target c* */
+    fx_t w_o_min, w_o_max;/* auto's bounds */
+} nav_params_t;
+
+/* Obstacles within the sense range: body clearance and the unit vector from
+ * the obstacle's nearest point to the robot. */
+typedef struct {
+    fx_t c_m[PLANNER_MAX_OBSTACLES];
+    fx_unit_vec2_t n[PLANNER_MAX_OBSTACLES];
+    uint8_t count;
+    fx_t clearance_m;     /* min body clearance, NAV_CLEARANCE_NONE_M if none near */
+} nav_sense_t;
+
+void nav_sense(const obstacle_table_t *table, fx_vec2_t pos, fx_t body_radius_m, nav_sense_t *out);
+
+/* Section 6: v0 limited so that no near obstacle's body clearance falls
+ * below margin; heading (cos, sin) Q2.30. *limited: a bound lowered v. */
+fx_t nav_floor_speed(const nav_sense_t *s, fx_t v0, fx_unit_t cos_th, fx_unit_t sin_th, fx_t margin_m,
+                     bool *limited);
+
+/* The robust/auto state of one run (part of struct robot). */
+typedef struct {
+    uint8_t state;               /* nav_state_t */
+    uint8_t reason;              /* nav_unreachable_t */
+    bool floor_active;
+    bool have_path;
+    uint8_t wp_index;
+    uint8_t escapes;             /* saturating at 63 (NavStatus) */
+    uint8_t plans;               /* wrapping */
+    bool best_valid;
+    fx_t best_remaining_m;
+    uint32_t stuck_ms;
+    uint32_t escape_left_ms;
+    guide_path_t path;           /* active path */
+    /* plan hand-off between the planner step and robot_background():
+     * job_state IDLE -> PENDING (the step took the snapshot) -> DONE (the
+     * background wrote result/result_code) -> IDLE (the step installed it) */
+    bool request;
+    volatile uint8_t job_state;
+    guide_job_t job;
+    guide_path_t result;
+    uint8_t result_code;         /* guide_result_t */
+    guide_work_t work;
+} nav_t;
+
+#define NAV_JOB_IDLE 0u
+#define NAV_JOB_PENDING 1u
+#define NAV_JOB_DONE 2u
+
+/* A new run (Start in robust/auto): plan, then follow. */
+void nav_begin(nav_t *nav);
+/* Something the plan depends on changed. */
+void nav_request_plan(nav_t *nav);
+/* The background half: compute a pending plan (main loop; the SIL after the
+ * tick). Returns true when it computed one. */
+bool nav_background(nav_t *nav);
+
+typedef struct {
+    fx_vec2_t pos;
+    fx_t theta_rad;
+    fx_unit_t cos_th, sin_th;    /* of theta, Q2.30 */
+    fx_vec2_t goal;
+    fx_t dist_goal_m;
+    fx_t w_g, w_o;
+    uint16_t period_ms;          /* planner period */
+    const follower_params_t *fp;
+    const nav_params_t *params;
+    const obstacle_table_t *table;
+    const nav_sense_t *sense;
+} nav_input_t;
+
+/* One planner step of robust/auto: plan hand-off, waypoint, direction,
+ * speed with the floor, progress watchdog. Writes the wheel speeds to *out
+ * (all 0 while planning or unreachable; out->at_goal inside the goal
+ * tolerance). Returns the nav_state after the step. */
+nav_state_t nav_step(nav_t *nav, const nav_input_t *in, follower_output_t *out);
+
+/* Section 8: the next auto w_o. */
+fx_t nav_auto_w_o(fx_t w_o, fx_t clearance_m, const nav_params_t *p, uint16_t period_ms);
+
+#endif
