@@ -132,7 +132,8 @@ void sil_world_tick(sil_world_t *w)
     /* the firmware's background work (a pending guide plan) runs to the end
      * right after the tick that asked for it, so the plan is installed at
      * the next planner step, 10 ms later (docs/navigation.md section 4) */
-    (void)robot_background(&w->robot);
+    while (robot_background(&w->robot)) {
+    }
 }
 
 void sil_world_step_1ms(sil_world_t *w)

@@ -399,12 +399,12 @@ static void test_command_not_1_to_3_is_unknown_command(void **state)
     }
 }
 
-static void test_command_follow_mode_3_is_out_of_range(void **state)
+static void test_command_follow_mode_5_is_out_of_range(void **state)
 {
     (void)state;
     send_goal(1000, 0);
     snapshot_before();
-    send_command(1, 3);
+    send_command(1, 5);
     assert_rejected(SWIPENAV_CAN_COMMAND_FRAME_ID, REJECT_OUT_OF_RANGE, 1, 2);
 }
 
@@ -577,7 +577,7 @@ static void test_unknown_and_robot_to_host_ids_are_ignored(void **state)
     (void)state;
     const uint8_t data[8] = { 1, 2, 3, 4, 5, 6, 7, 8 };
     for (uint32_t cmd = 0; cmd < 32; cmd++) {
-        if (cmd >= 1 && cmd <= 6) continue;
+        if (cmd >= 1 && cmd <= 7) continue; /* the host -> robot commands */
         for (uint8_t dlc = 0; dlc <= 8; dlc++) {
             snapshot_before();
             send_raw(bus_id(0, cmd), data, dlc);
@@ -647,13 +647,100 @@ static void test_rejects_while_running_change_nothing(void **state)
         { SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID, { 0x20, 0, 0, 0, 0, 0, 0, 0 }, 8, REJECT_BAD_INDEX, 0 },
         { SWIPENAV_CAN_OBSTACLE_REMOVE_FRAME_ID, { 0x05 }, 1, REJECT_BAD_INDEX, 0 },
         { SWIPENAV_CAN_COMMAND_FRAME_ID, { 0x07, 0x00 }, 2, REJECT_UNKNOWN_COMMAND, 0 },
-        { SWIPENAV_CAN_COMMAND_FRAME_ID, { 0x01, 0x03 }, 2, REJECT_OUT_OF_RANGE, 1 },
+        { SWIPENAV_CAN_COMMAND_FRAME_ID, { 0x01, 0x05 }, 2, REJECT_OUT_OF_RANGE, 1 },
+        { SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID, { 0xC8, 0, 0, 0, 0, 0, 0 }, 7, REJECT_NOTHING_SELECTED, SIGNAL_NONE },
         { SWIPENAV_CAN_HEARTBEAT_FRAME_ID, { 0x00 }, 0, REJECT_BAD_LENGTH, SIGNAL_NONE },
     };
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         snapshot_before();
         send_raw(bus_id(0, bad[i].id), bad[i].data, bad[i].dlc);
         assert_rejected(bad[i].id, bad[i].reason, bad[i].signal, bad[i].dlc);
+    }
+}
+
+/* ------------------------------------------------------------ SetNavParams */
+
+static void send_nav_raw(const uint8_t *b)
+{
+    send_raw(bus_id(robot.cfg.node_id, SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID), b, SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH);
+}
+
+static void test_set_nav_params_rejects_change_nothing(void **state)
+{
+    (void)state;
+    struct { uint8_t data[8]; uint8_t dlc; uint8_t reason, signal; } bad[] = {
+        /* nothing selected */
+        { { 0xC8, 0, 0, 0, 0, 0, 0 }, 7, REJECT_NOTHING_SELECTED, SIGNAL_NONE },
+        /* body radius 0.010 m < 0.05 */
+        { { 0x0A, 0, 0, 0, 0, 0, 0x04 }, 7, REJECT_OUT_OF_RANGE, 0 },
+        /* margin 0.2 m > the target in force (0.1 m) */
+        { { 0xC8, 0x20, 0x03, 0, 0, 0, 0x08 }, 7, REJECT_OUT_OF_RANGE, 2 },
+        /* w_o_min 5.0 > w_o_max 1.0 */
+        { { 0xC8, 0, 0, 0, 0x19, 0x14, 0x20 }, 7, REJECT_OUT_OF_RANGE, 4 },
+        /* target 2.047 m above the DBC's 2 m */
+        { { 0, 0, 0xF8, 0x3F, 0, 0, 0x10 }, 7, REJECT_OUT_OF_RANGE, 2 },
+        /* wrong length */
+        { { 0x0A, 0, 0, 0, 0, 0, 0x04 }, 6, REJECT_BAD_LENGTH, SIGNAL_NONE },
+    };
+    send_goal(3000, 0);
+    send_command(1, 3);
+    ticks(25);
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        snapshot_before();
+        send_raw(bus_id(0, SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID), bad[i].data, bad[i].dlc);
+        assert_rejected(SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID, bad[i].reason, bad[i].signal, bad[i].dlc);
+    }
+}
+
+static void test_set_nav_params_sets_only_selected_fields_and_replans(void **state)
+{
+    (void)state;
+    const nav_params_t def = robot.nav_params;
+    /* target 0.3 and margin 0.1 in one frame (order of the checks: on the result) */
+    const uint8_t both[7] = { 0xC8, 0x90, 0x61, 0x09, 0x00, 0x00, 0x18 };
+    robot.nav.request = false;
+    th.n_sent = 0;
+    send_nav_raw(both);
+    assert_int_equal(th.n_sent, 0); /* no reject */
+    assert_int_equal(robot.nav_params.margin_m, ROBOT_FX_RATIO(1, 10));
+    assert_int_equal(robot.nav_params.target_m, ROBOT_FX_RATIO(3, 10));
+    assert_int_equal(robot.nav_params.body_radius_m, def.body_radius_m); /* not selected */
+    assert_int_equal(robot.nav_params.w_o_min, def.w_o_min);
+    assert_int_equal(robot.nav_params.w_o_max, def.w_o_max);
+    assert_true(robot.nav.request);
+}
+
+static void test_start_robust_and_auto_modes_report_them_in_status(void **state)
+{
+    (void)state;
+    struct swipenav_can_status_t st;
+    struct swipenav_can_nav_status_t ns;
+    send_goal(3000, 0);
+    for (uint8_t mode = 3; mode <= 4; mode++) {
+        th.n_sent = 0;
+        send_command(1, mode);
+        assert_int_equal(robot.follow_mode, mode);
+        for (int k = 0; k < 200; k++) {
+            robot_tick(&robot);
+            (void)robot_background(&robot); /* the port's main loop */
+        }
+        int found = 0, found_nav = 0;
+        for (int i = 0; i < th.n_sent; i++) {
+            if (th.sent[i].id == bus_id(0, SWIPENAV_CAN_STATUS_FRAME_ID)) {
+                assert_int_equal(swipenav_can_status_unpack(&st, th.sent[i].data, 8), 0);
+                assert_int_equal(st.follow_mode, mode);
+                found = 1;
+            }
+            if (th.sent[i].id == bus_id(0, SWIPENAV_CAN_NAV_STATUS_FRAME_ID)) {
+                assert_int_equal(swipenav_can_nav_status_unpack(&ns, th.sent[i].data, 8), 0);
+                assert_int_equal(ns.clearance_target, 100);   /* 0.1 m default */
+                assert_int_equal(ns.body_radius, 200);        /* 0.2 m default */
+                assert_int_equal(ns.waypoint_count, 1);       /* open field: straight to the goal */
+                found_nav = 1;
+            }
+        }
+        assert_true(found && found_nav);
+        assert_false(robot_background(&robot)); /* nothing pending any more */
     }
 }
 
@@ -818,7 +905,10 @@ int main(void)
         T(test_obstacle_set_and_remove_accepted),
         T(test_obstacle_remove_bad_index_and_empty_entry_rejected),
         T(test_command_not_1_to_3_is_unknown_command),
-        T(test_command_follow_mode_3_is_out_of_range),
+        T(test_command_follow_mode_5_is_out_of_range),
+        T(test_set_nav_params_rejects_change_nothing),
+        T(test_set_nav_params_sets_only_selected_fields_and_replans),
+        T(test_start_robust_and_auto_modes_report_them_in_status),
         T(test_start_without_goal_is_not_allowed_in_state),
         T(test_start_stop_and_follow_modes),
         T(test_reset_restores_defaults_and_keeps_goal_and_obstacles),

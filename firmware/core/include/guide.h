@@ -69,12 +69,34 @@ typedef struct {
     uint32_t g[GUIDE_MAX_NODES];                     /* path length from S, units, saturating */
     uint32_t h[GUIDE_MAX_NODES];                     /* A* heuristic: distance to G, units */
     uint16_t parent[GUIDE_MAX_NODES];
-    uint8_t flags[GUIDE_MAX_NODES];                  /* GUIDE_F_* */
+    uint8_t flags[GUIDE_MAX_NODES];                  /* open / closed / invalid */
     uint32_t edge_tests;                             /* segment-vs-octagon tests (cost) */
+    /* the time-sliced search (guide_step) */
+    uint8_t phase;                                   /* GUIDE_PHASE_* */
+    uint8_t level;                                   /* 1 or 2 */
+    uint16_t next_valid;                             /* next node whose validity is due */
+    bool have1;                                      /* level 1 found a path ... */
+    uint32_t len1;                                   /* ... of this A* cost */
 } guide_work_t;
 
-/* Plan. Writes *out when GUIDE_OK (out untouched otherwise). */
+#define GUIDE_PHASE_GOAL 0u
+#define GUIDE_PHASE_VALID 1u
+#define GUIDE_PHASE_SEARCH 2u
+#define GUIDE_PHASE_DONE 3u
+/* Vertex nodes whose validity one slice decides (32 x n_obstacles tests). */
+#define GUIDE_VALID_PER_SLICE 32u
+
+/* Plan in one call. Writes *out when GUIDE_OK (and may write it when not). */
 guide_result_t guide_plan(const guide_job_t *job, guide_work_t *work, guide_path_t *out);
+
+/* The same plan in slices, for a caller with a time budget (the MCU's main
+ * loop between two ticks): guide_start, then guide_step until it returns
+ * true (then *result is set; *out holds the path when GUIDE_OK). A slice is
+ * at most one A* expansion or GUIDE_VALID_PER_SLICE validity checks; its
+ * worst case is measured in `make bench` (mcu.part.json). job and work must
+ * not change between the slices. */
+void guide_start(const guide_job_t *job, guide_work_t *work);
+bool guide_step(const guide_job_t *job, guide_work_t *work, guide_path_t *out, guide_result_t *result);
 
 /* Exposed for the unit tests. */
 int32_t guide_units(fx_t x);

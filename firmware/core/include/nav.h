@@ -98,6 +98,7 @@ typedef struct {
      * background wrote result/result_code) -> IDLE (the step installed it) */
     bool request;
     volatile uint8_t job_state;
+    bool job_started;            /* background: guide_start done for this job */
     guide_job_t job;
     guide_path_t result;
     uint8_t result_code;         /* guide_result_t */
@@ -112,8 +113,9 @@ typedef struct {
 void nav_begin(nav_t *nav);
 /* Something the plan depends on changed. */
 void nav_request_plan(nav_t *nav);
-/* The background half: compute a pending plan (main loop; the SIL after the
- * tick). Returns true when it computed one. */
+/* The background half: one slice of a pending plan (guide_step). Returns
+ * true when it did work (call again while it does and time remains); the
+ * plan is installed at the first planner step after its last slice. */
 bool nav_background(nav_t *nav);
 
 typedef struct {

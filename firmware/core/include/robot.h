@@ -129,9 +129,11 @@ void robot_set_can_health(robot_t *robot, const can_health_t *health);
 /* The port reports that the last reset was caused by its hardware watchdog. */
 void robot_note_watchdog_reset(robot_t *robot);
 
-/* The work that runs outside the 1 ms tick: a pending guide plan (robust,
- * auto). The port calls it from its main loop, the SIL after every tick.
- * Returns true when it planned. */
+/* The work that runs outside the 1 ms tick: one slice of a pending guide
+ * plan (robust, auto; guide.h). Returns true when it did work. The port calls
+ * it from its main loop while time remains before the next tick; the SIL
+ * calls it until it returns false right after each tick, so there a plan
+ * snapshot at one planner step is installed at the next (10 ms later). */
 bool robot_background(robot_t *robot);
 
 /* Set the odometry pose (the SIL at start-up: its plant may start anywhere). */

@@ -223,8 +223,21 @@ static void build_graph(const guide_job_t *job, int32_t rho_l, guide_work_t *w)
         w->flags[i] = 0;
         w->g[i] = UINT32_MAX;
         w->parent[i] = NO_PARENT;
+        w->h[i] = length_units((int64_t)w->x[i] - w->x[1], (int64_t)w->y[i] - w->y[1]);
     }
-    for (unsigned i = 2; i < n; i++) {
+    w->g[0] = 0;
+    w->flags[0] = F_OPEN;
+    w->next_valid = 2u;
+}
+
+/* Validity of up to GUIDE_VALID_PER_SLICE vertex nodes; true when all done. */
+static bool mark_invalid(guide_work_t *w)
+{
+    unsigned i = w->next_valid, end = i + GUIDE_VALID_PER_SLICE;
+    if (end > w->n_nodes) {
+        end = w->n_nodes;
+    }
+    for (; i < end; i++) {
         const unsigned own = (i - 2u) / 8u;
         for (unsigned j = 0; j < w->n_oct; j++) {
             if (j != own && strictly_inside(&w->oct[j], w->x[i], w->y[i])) {
@@ -233,55 +246,51 @@ static void build_graph(const guide_job_t *job, int32_t rho_l, guide_work_t *w)
             }
         }
     }
+    w->next_valid = (uint16_t)i;
+    return i >= w->n_nodes;
 }
 
-static bool astar(guide_work_t *w)
+/* One A* expansion: 0 = more to do, 1 = G reached, 2 = no path. */
+static int astar_step(guide_work_t *w)
 {
     const unsigned n = w->n_nodes;
-    uint32_t *h = w->h;
+    unsigned u = n;
+    uint64_t best = UINT64_MAX;
     for (unsigned i = 0; i < n; i++) {
-        h[i] = length_units((int64_t)w->x[i] - w->x[1], (int64_t)w->y[i] - w->y[1]);
-    }
-    w->g[0] = 0;
-    w->flags[0] |= F_OPEN;
-    for (;;) {
-        unsigned u = n;
-        uint64_t best = UINT64_MAX;
-        for (unsigned i = 0; i < n; i++) {
-            if ((w->flags[i] & (F_OPEN | F_CLOSED)) == F_OPEN) {
-                const uint64_t f = (uint64_t)w->g[i] + h[i];
-                if (f < best) {
-                    best = f;
-                    u = i;
-                }
-            }
-        }
-        if (u == n) {
-            return false; /* open set empty: no path */
-        }
-        w->flags[u] |= F_CLOSED;
-        if (u == 1u) {
-            return true;
-        }
-        for (unsigned v = 0; v < n; v++) {
-            int64_t dx, dy;
-            uint32_t ng;
-            if (v == u || (w->flags[v] & (F_CLOSED | F_INVALID)) != 0u) {
-                continue;
-            }
-            dx = (int64_t)w->x[v] - w->x[u];
-            dy = (int64_t)w->y[v] - w->y[u];
-            if ((u >= 2u && !tangent_at(w, u, dx, dy)) || (v >= 2u && !tangent_at(w, v, -dx, -dy))) {
-                continue;
-            }
-            ng = sat_add_u32(w->g[u], length_units(dx, dy));
-            if (ng < w->g[v] && !any_blocks(w, u, v)) {
-                w->g[v] = ng;
-                w->parent[v] = (uint16_t)u;
-                w->flags[v] |= F_OPEN;
+        if ((w->flags[i] & (F_OPEN | F_CLOSED)) == F_OPEN) {
+            const uint64_t f = (uint64_t)w->g[i] + w->h[i];
+            if (f < best) {
+                best = f;
+                u = i;
             }
         }
     }
+    if (u == n) {
+        return 2; /* open set empty */
+    }
+    w->flags[u] |= F_CLOSED;
+    if (u == 1u) {
+        return 1;
+    }
+    for (unsigned v = 0; v < n; v++) {
+        int64_t dx, dy;
+        uint32_t ng;
+        if (v == u || (w->flags[v] & (F_CLOSED | F_INVALID)) != 0u) {
+            continue;
+        }
+        dx = (int64_t)w->x[v] - w->x[u];
+        dy = (int64_t)w->y[v] - w->y[u];
+        if ((u >= 2u && !tangent_at(w, u, dx, dy)) || (v >= 2u && !tangent_at(w, v, -dx, -dy))) {
+            continue;
+        }
+        ng = sat_add_u32(w->g[u], length_units(dx, dy));
+        if (ng < w->g[v] && !any_blocks(w, u, v)) {
+            w->g[v] = ng;
+            w->parent[v] = (uint16_t)u;
+            w->flags[v] |= F_OPEN;
+        }
+    }
+    return 0;
 }
 
 static fx_t units_to_fx(int32_t u)
@@ -330,31 +339,92 @@ static void extract_path(const guide_job_t *job, const guide_work_t *w, uint8_t 
     }
 }
 
-guide_result_t guide_plan(const guide_job_t *job, guide_work_t *work, guide_path_t *out)
+static int32_t level_rho(const guide_job_t *job, unsigned level)
 {
     const int32_t rb = guide_units(job->body_radius_m);
-    const int32_t level1 = rb + guide_units(job->target_m);
-    const int32_t level2 = rb + guide_units(job->margin_m) + guide_units(GUIDE_MIN_EXTRA_M);
-    const fx_t floor_m = job->body_radius_m + job->margin_m;
+    return level == 1u ? rb + guide_units(job->target_m)
+                       : rb + guide_units(job->margin_m) + guide_units(GUIDE_MIN_EXTRA_M);
+}
+
+void guide_start(const guide_job_t *job, guide_work_t *work)
+{
     work->edge_tests = 0;
-    for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
-        const obstacle_t *ob = &job->table.entry[i];
-        fx_unit_vec2_t away;
-        if (ob->used && obstacle_distance(ob, job->goal, &away) < floor_m) {
-            return GUIDE_GOAL_IN_OBSTACLE;
+    work->phase = GUIDE_PHASE_GOAL;
+    work->have1 = false;
+    work->len1 = 0;
+    (void)job;
+}
+
+/*
+ * One slice of a plan (docs/navigation.md section 3): the goal check, then
+ * per level the graph, the vertex validity in chunks of
+ * GUIDE_VALID_PER_SLICE nodes, and A* one expansion per call. Level 1 keeps
+ * the clearance target; level 2 (the floor plus 1 cm) opens narrower gaps
+ * and is taken when level 1 finds nothing or when its path is more than
+ * 10 % shorter (L2 * 11 < L1 * 10): a detour round a whole wall is not worth
+ * the extra clearance in one gap.
+ */
+bool guide_step(const guide_job_t *job, guide_work_t *work, guide_path_t *out, guide_result_t *result)
+{
+    int r;
+    switch (work->phase) {
+    case GUIDE_PHASE_GOAL: {
+        const fx_t floor_m = job->body_radius_m + job->margin_m;
+        for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
+            const obstacle_t *ob = &job->table.entry[i];
+            fx_unit_vec2_t away;
+            if (ob->used && obstacle_distance(ob, job->goal, &away) < floor_m) {
+                *result = GUIDE_GOAL_IN_OBSTACLE;
+                work->phase = GUIDE_PHASE_DONE;
+                return true;
+            }
         }
+        build_graph(job, level_rho(job, 1u), work);
+        work->level = 1u;
+        work->phase = GUIDE_PHASE_VALID;
+        return false;
     }
-    build_graph(job, level1, work);
-    if (astar(work)) {
-        extract_path(job, work, 1u, out);
-        return GUIDE_OK;
-    }
-    if (level2 < level1) {
-        build_graph(job, level2, work);
-        if (astar(work)) {
+    case GUIDE_PHASE_VALID:
+        if (mark_invalid(work)) {
+            work->phase = GUIDE_PHASE_SEARCH;
+        }
+        return false;
+    case GUIDE_PHASE_SEARCH:
+        r = astar_step(work);
+        if (r == 0) {
+            return false;
+        }
+        if (work->level == 1u) {
+            work->have1 = r == 1;
+            if (work->have1) {
+                work->len1 = work->g[1];
+                extract_path(job, work, 1u, out);
+            }
+            if (level_rho(job, 2u) < level_rho(job, 1u)) {
+                build_graph(job, level_rho(job, 2u), work);
+                work->level = 2u;
+                work->phase = GUIDE_PHASE_VALID;
+                return false;
+            }
+        } else if (r == 1 && (!work->have1 || (uint64_t)work->g[1] * 11u < (uint64_t)work->len1 * 10u)) {
             extract_path(job, work, 2u, out);
-            return GUIDE_OK;
+            *result = GUIDE_OK;
+            work->phase = GUIDE_PHASE_DONE;
+            return true;
         }
+        *result = work->have1 ? GUIDE_OK : GUIDE_NO_PATH;
+        work->phase = GUIDE_PHASE_DONE;
+        return true;
+    default:
+        return true;
     }
-    return GUIDE_NO_PATH;
+}
+
+guide_result_t guide_plan(const guide_job_t *job, guide_work_t *work, guide_path_t *out)
+{
+    guide_result_t result = GUIDE_NO_PATH;
+    guide_start(job, work);
+    while (!guide_step(job, work, out, &result)) {
+    }
+    return result;
 }

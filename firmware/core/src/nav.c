@@ -149,11 +149,19 @@ void nav_request_plan(nav_t *nav)
 
 bool nav_background(nav_t *nav)
 {
+    guide_result_t r = GUIDE_NO_PATH;
     if (nav->job_state != NAV_JOB_PENDING) {
         return false;
     }
-    nav->result_code = (uint8_t)guide_plan(&nav->job, &nav->work, &nav->result);
-    nav->job_state = NAV_JOB_DONE;
+    if (!nav->job_started) {
+        guide_start(&nav->job, &nav->work);
+        nav->job_started = true;
+    }
+    if (guide_step(&nav->job, &nav->work, &nav->result, &r)) {
+        nav->result_code = (uint8_t)r;
+        nav->job_started = false;
+        nav->job_state = NAV_JOB_DONE; /* last: the planner step reads the result after it */
+    }
     return true;
 }
 
@@ -189,6 +197,7 @@ static void take_snapshot(nav_t *nav, const nav_input_t *in)
     nav->job.target_m = in->params->target_m;
     nav->job.table = *in->table;
     nav->request = false;
+    nav->job_started = false;
     nav->job_state = NAV_JOB_PENDING;
 }
 

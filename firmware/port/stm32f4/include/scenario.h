@@ -63,7 +63,7 @@ typedef struct {
     can_ring_t rx;    /* frames to the robot: scenario -> ring -> robot_on_can_frame */
     can_ring_t tx;    /* frames from the robot: can_send -> ring -> checked here */
     const scenario_io_t *io;
-    uint32_t tx_foreign, tx_status, tx_pose, tx_velocity, tx_health, tx_reject;
+    uint32_t tx_foreign, tx_status, tx_pose, tx_velocity, tx_health, tx_reject, tx_nav_status;
     uint8_t last_reject_reason, last_status_state;
     uint8_t heartbeat_counter;
     scenario_bench_t bench;

@@ -6,8 +6,10 @@
  *   clock tree -> GPIO, log, H-bridge, encoders -> core -> bxCAN -> IWDG ->
  *   SysTick 1 kHz; then per tick: drain the CAN RX ring into
  *   robot_on_can_frame(), report CAN health, robot_tick() (timed with the
- *   DWT cycle counter), refresh the watchdog, update the LEDs; once a second
- *   a log line. Between ticks the USART log is pumped, then WFI.
+ *   DWT cycle counter), refresh the watchdog, run slices of the core's
+ *   background work (robot_background: a guide plan) while the millisecond
+ *   lasts, update the LEDs; once a second a log line. Between ticks the
+ *   USART log is pumped, then WFI.
  *
  * QEMU image (PORT_QEMU=1, machine netduinoplus2): QEMU models no RCC and
  * no bxCAN, so the clock tree stays at its reset values and CAN is not
@@ -172,6 +174,11 @@ int main(void)
         const uint32_t cycles = cycle_counter_now() - c0;
         tick_max = cycles > tick_max ? cycles : tick_max;
         iwdg_refresh();
+        /* background: slices of a pending guide plan (robust / auto) while
+         * this millisecond lasts; a slice is bounded (guide.h), so the next
+         * tick starts late by at most one slice */
+        while (systick_ticks() == now && robot_background(&robot)) {
+        }
 
         if (now % 100u == 0u) {
             robot_snapshot_t snap;

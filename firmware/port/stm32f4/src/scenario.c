@@ -118,6 +118,9 @@ static void check_tx(scenario_t *s)
         case SWIPENAV_CAN_BUS_HEALTH_FRAME_ID:
             s->tx_health++;
             break;
+        case SWIPENAV_CAN_NAV_STATUS_FRAME_ID:
+            s->tx_nav_status++;
+            break;
         case SWIPENAV_CAN_COMMAND_REJECT_FRAME_ID: {
             struct swipenav_can_command_reject_t r;
             if (swipenav_can_command_reject_unpack(&r, f.data, f.dlc) == 0) {
@@ -386,6 +389,7 @@ int scenario_run(scenario_t *s, const scenario_io_t *io)
 {
     s->io = io;
     s->tx_foreign = s->tx_status = s->tx_pose = s->tx_velocity = s->tx_health = s->tx_reject = 0u;
+    s->tx_nav_status = 0u;
     s->last_reject_reason = 0u;
     s->last_status_state = 0u;
     s->heartbeat_counter = 0u;
