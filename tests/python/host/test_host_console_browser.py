@@ -40,7 +40,7 @@ SHOTS = REPO / "build" / "console"
 CHROMIUM = "/usr/bin/chromium"
 CHROMEDRIVER = "/usr/bin/chromedriver"
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--no-first-run", "--window-size=1400,1080"]
+         "--disable-component-update", "--disable-sync", "--no-first-run", "--window-size=1400,1150"]
 
 
 class MovingRobot:
@@ -319,6 +319,7 @@ def test_console_shows_swipes_applied_w_o_and_the_moving_robot_then_the_outages(
         browser.save_screenshot(str(SHOTS / "console-swipe.png"))
         wait_for(browser, lambda d: text(d, "swipes") == str(len(directions)), 15, "every swipe")
         wait_for(browser, lambda d: text(d, "w-o-applied") == f"{expected[-1]:.3f}", 5, "the robot's w_o")
+        browser.save_screenshot(str(SHOTS / "console.png"))  # the last swipe still drawn (docs/console.png)
         assert text(browser, "w-o-requested") == f"{expected[-1]:.3f}"
         got = [v for k, v in enumerate(robot.applied) if k == 0 or robot.applied[k - 1] != v]
         assert got == expected  # the robot really applied these
@@ -330,9 +331,9 @@ def test_console_shows_swipes_applied_w_o_and_the_moving_robot_then_the_outages(
         assert text(browser, "unreachable") == "none" and text(browser, "nav-state").startswith("tracking")
         assert text(browser, "clearance").endswith(" m") and text(browser, "clearance-target") == "0.300 m"
         # the map: the goal and both obstacles from robotctl's frames, the pose moving along the trail
-        obstacles = browser.find_elements("css selector", "#obstacles > *")
-        assert sorted((o.get_attribute("data-index"), o.get_attribute("data-shape"), o.tag_name) for o in obstacles) \
-            == [("0", "circle", "circle"), ("1", "box", "rect")]
+        obstacles = browser.execute_script(
+            "return [...document.querySelectorAll('#obstacles > *')].map(e => [e.dataset.index, e.dataset.shape, e.tagName])")
+        assert sorted(map(tuple, obstacles)) == [("0", "circle", "circle"), ("1", "box", "rect")]
         assert float(attr(browser, "goal", "data-x")) == 3.0 and attr(browser, "goal", "display") == "inline"
         x0 = float(attr(browser, "robot", "data-x"))
         wait_for(browser, lambda d: float(attr(d, "robot", "data-x")) > x0 + 0.1, 3, "the pose moving")
@@ -340,7 +341,6 @@ def test_console_shows_swipes_applied_w_o_and_the_moving_robot_then_the_outages(
         assert text(browser, "obstacle-count") == "2 in the robot's table, 2 seen on the bus"
         assert text(browser, "pose").startswith("x ")
         assert attr(browser, "camera-status", "data-status") in ("ok", "ended")
-        browser.save_screenshot(str(SHOTS / "console.png"))
         # a rejected command shows with its reason
         assert robotctl.main(can_args + ["obstacle", "remove", "7"], stdout=open(os.devnull, "w")) == 0
         wait_for(browser, lambda d: text(d, "reject").startswith("ObstacleRemove: bad_index"), 3, "the reject")

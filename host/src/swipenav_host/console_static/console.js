@@ -166,10 +166,18 @@ function drawMap(s) {
   else { const c = (y0 + y1) / 2, h = (x1 - x0) / aspect; y0 = c - h / 2; y1 = c + h / 2; }
   $("map").setAttribute("viewBox", [x0, -y1, x1 - x0, y1 - y0].map((v) => v.toFixed(3)).join(" "));
   const grid = $("grid");
-  grid.replaceChildren();
-  for (let x = Math.ceil(x0); x <= x1; x++) grid.append(el("line", { x1: x, y1: y0, x2: x, y2: y1, class: x === 0 ? "axis" : "" }));
-  for (let y = Math.ceil(y0); y <= y1; y++) grid.append(el("line", { x1: x0, y1: y, x2: x1, y2: y, class: y === 0 ? "axis" : "" }));
+  const gkey = [Math.ceil(x0), Math.floor(x1), Math.ceil(y0), Math.floor(y1)].join();
+  if (grid.dataset.key !== gkey) {
+    grid.dataset.key = gkey;
+    grid.replaceChildren();
+    // a 1 m grid, long enough for any view with these whole-metre bounds
+    for (let x = Math.ceil(x0); x <= x1; x++) grid.append(el("line", { x1: x, y1: -1e3, x2: x, y2: 1e3, class: x === 0 ? "axis" : "" }));
+    for (let y = Math.ceil(y0); y <= y1; y++) grid.append(el("line", { x1: -1e3, y1: y, x2: 1e3, y2: y, class: y === 0 ? "axis" : "" }));
+  }
   const obs = $("obstacles");
+  const key = JSON.stringify(s.obstacles);
+  if (obs.dataset.key === key) return drawTrailGoalRobot(s);  // unchanged: keep the elements
+  obs.dataset.key = key;
   obs.replaceChildren();
   for (const o of s.obstacles) {
     const e = o.shape === "box"
@@ -179,6 +187,10 @@ function drawMap(s) {
     e.dataset.shape = o.shape;
     obs.append(e);
   }
+  drawTrailGoalRobot(s);
+}
+
+function drawTrailGoalRobot(s) {
   const trail = $("trail");
   trail.setAttribute("points", s.trail.map(([x, y]) => x + "," + y).join(" "));
   trail.dataset.points = s.trail.length;
