@@ -20,9 +20,12 @@ topic                   schema (encoding)       what
                         (json)                  (node + physical signal values)
 /operator/w_o           swipenav.WoRequest      w_o the operator requests
 /robot/pose             foxglove.PoseInFrame    the robot's (estimated) pose
+/robot/path             foxglove.PosesInFrame   its trail (a point every 2 cm, sent
+                                                every 0.5 s)
 /map/scene              foxglove.SceneUpdate    obstacle table and goal (full
                                                 snapshot on every change)
 /camera/image           foxglove.CompressedImage  JPEG frames at a bounded rate
+/camera/annotations     foxglove.ImageAnnotations  the blobs and the pen on each image
 /camera/detections      swipenav.Detections     lit blobs and the pen, per frame
 /gesture/swipes         swipenav.Swipe          each swipe
 ======================  ======================  ===================================
@@ -58,6 +61,11 @@ TOPIC_CAN = "/can/frames"
 TOPIC_DECODED = "/can/{name}"
 TOPIC_W_O = "/operator/w_o"
 TOPIC_POSE = "/robot/pose"
+TOPIC_PATH = "/robot/path"
+TOPIC_ANNOTATIONS = "/camera/annotations"
+PATH_STEP_M = 0.02  # a trail point every 2 cm of travel
+PATH_PERIOD_NS = 500_000_000  # the trail is republished at most every 0.5 s of log time
+PATH_MAX_POINTS = 5000
 TOPIC_SCENE = "/map/scene"
 TOPIC_IMAGE = "/camera/image"
 TOPIC_DETECTIONS = "/camera/detections"
@@ -404,6 +412,10 @@ class McapSession:
         self.scene_from_frames = scene_from_frames
         self._obstacles: dict[int, ObstacleShape] = {}
         self._goal: Optional[tuple[float, float]] = None
+        self._trail: list[tuple[float, float, float]] = []
+        self._trail_sent_ns: Optional[int] = None
+        self._trail_dirty = False
+        self._trail_last_ns = 0
         self.closed = False
         self._writer.write_metadata("swipenav", {"writer": f"swipenav_host.recording {__version__}",
                                                  **dict(metadata or {})})
@@ -493,6 +505,23 @@ class McapSession:
                           pose=Pose(position=Vector3(x=x, y=y, z=0.0), orientation=_quat_z(theta)))
         self._typed_channel(topic, "PoseInFrameChannel").log(msg, log_time=t_ns)
         self._count(topic)
+        if topic == TOPIC_POSE:
+            self._trail_last_ns = t_ns
+            if not self._trail or math.hypot(x - self._trail[-1][0], y - self._trail[-1][1]) >= PATH_STEP_M:
+                self._trail.append((x, y, theta))
+                del self._trail[:-PATH_MAX_POINTS]
+                self._trail_dirty = True
+            if self._trail_dirty and (self._trail_sent_ns is None or t_ns - self._trail_sent_ns >= PATH_PERIOD_NS):
+                self._send_trail(t_ns)
+
+    def _send_trail(self, t_ns: int) -> None:
+        from foxglove.messages import Pose, PosesInFrame, Vector3
+
+        poses = [Pose(position=Vector3(x=x, y=y, z=0.0), orientation=_quat_z(th)) for x, y, th in self._trail]
+        self._typed_channel(TOPIC_PATH, "PosesInFrameChannel").log(
+            PosesInFrame(timestamp=_stamp(t_ns), frame_id=MAP_FRAME, poses=poses), log_time=t_ns)
+        self._count(TOPIC_PATH)
+        self._trail_sent_ns, self._trail_dirty, self._trail_last_ns = t_ns, False, t_ns
 
     def scene(self, t_ns: int, obstacles: Mapping[int, ObstacleShape], goal: Optional[tuple[float, float]]) -> None:
         """A complete snapshot of the map: every entity is deleted and the
@@ -530,16 +559,34 @@ class McapSession:
         self._typed_channel(TOPIC_SCENE, "SceneUpdateChannel").log(msg, log_time=t_ns)
         self._count(TOPIC_SCENE)
 
-    def image(self, t_ns: int, jpeg: bytes) -> None:
-        from foxglove.messages import CompressedImage
+    def image(self, t_ns: int, jpeg: bytes, detections: Mapping[str, Any] | None = None) -> None:
+        """A JPEG camera frame; with detections (a /camera/detections message)
+        also the ImageAnnotations the Image panel draws on it (same stamp)."""
+        from foxglove.messages import CircleAnnotation, Color, CompressedImage, ImageAnnotations, Point2
 
+        stamp = _stamp(t_ns)
         self._typed_channel(TOPIC_IMAGE, "CompressedImageChannel").log(
-            CompressedImage(timestamp=_stamp(t_ns), frame_id=CAMERA_FRAME, data=jpeg, format="jpeg"), log_time=t_ns)
+            CompressedImage(timestamp=stamp, frame_id=CAMERA_FRAME, data=jpeg, format="jpeg"), log_time=t_ns)
         self._count(TOPIC_IMAGE)
+        if detections is None:
+            return
+        circles = [CircleAnnotation(timestamp=stamp, position=Point2(x=c["x"], y=c["y"]),
+                                    diameter=max(float(c["diameter"]) * 2.0, 8.0), thickness=1.5,
+                                    outline_color=Color(r=1.0, g=0.5, b=0.0, a=1.0))
+                   for c in detections.get("candidates", [])]
+        pen = detections.get("pen")
+        if pen:
+            circles.append(CircleAnnotation(timestamp=stamp, position=Point2(x=pen["x"], y=pen["y"]), diameter=24.0,
+                                            thickness=3.0, outline_color=Color(r=1.0, g=1.0, b=0.0, a=1.0)))
+        self._typed_channel(TOPIC_ANNOTATIONS, "ImageAnnotationsChannel").log(
+            ImageAnnotations(circles=circles), log_time=t_ns)
+        self._count(TOPIC_ANNOTATIONS)
 
     def close(self) -> None:
         if not self.closed:
             self.closed = True
+            if self._trail_dirty:
+                self._send_trail(self._trail_last_ns)  # the trail up to the last pose
             self._writer.close()
 
 
@@ -761,16 +808,16 @@ class SessionRecorder:
                 return
             self._pending_images += 1
         self._last_image_t = t
-        self._put(self._image, now, frame)
+        self._put(self._image, now, frame, det)
 
-    def _image(self, t_ns: int, frame: Any) -> None:
+    def _image(self, t_ns: int, frame: Any, det: Mapping[str, Any]) -> None:
         import cv2
 
         try:
             img = cv2.flip(frame, 1) if self.mirror else frame
             ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
             if ok:
-                self.session.image(t_ns, buf.tobytes())
+                self.session.image(t_ns, buf.tobytes(), det)
         finally:
             with self._lock:
                 self._pending_images -= 1

@@ -271,6 +271,13 @@ def test_record_session_on_the_virtual_bus_holds_every_frame_swipe_and_detection
     n_img = table["/camera/image"][3]
     fps = cv2.VideoCapture(str(scripted_clip.path)).get(cv2.CAP_PROP_FPS)
     assert 1 <= n_img <= end["frames"] / fps * 10 + 1
+    # each picture has its annotations (blobs, the pen) at the same stamp, for the Image panel
+    assert table["/camera/annotations"] == ("foxglove.ImageAnnotations", "protobuf", "protobuf", n_img)
+    assert [t for t, _ in msgs["/camera/annotations"]] == [t for t, _ in msgs["/camera/image"]]
+    # the trail: a PosesInFrame at most every 0.5 s (plus the last), growing
+    assert table["/robot/path"][:3] == ("foxglove.PosesInFrame", "protobuf", "protobuf")
+    assert 2 <= table["/robot/path"][3] <= (times[-1] - times[0]) / 0.5e9 + 2
+    assert len(msgs["/robot/path"][-1][1]) > len(msgs["/robot/path"][0][1])
     data = msgs["/camera/image"][0][1]
     img = cv2.imdecode(np.frombuffer(data[data.index(b"\xff\xd8\xff"):], np.uint8), cv2.IMREAD_COLOR)
     det = json.loads(msgs["/camera/detections"][0][1])
@@ -327,9 +334,9 @@ def test_the_recorder_never_makes_the_detection_loop_wait(tmp_path):
     rec = SessionRecorder(tmp_path / "slow.mcap", node=0, image_hz=1000.0)
     slow = rec.session.image
 
-    def image(t_ns, jpeg):
+    def image(t_ns, jpeg, det=None):
         time.sleep(0.03)
-        slow(t_ns, jpeg)
+        slow(t_ns, jpeg, det)
 
     rec.session.image = image
     frame = np.zeros((480, 640, 3), np.uint8)

@@ -68,6 +68,8 @@ def test_sil_run_mcap_holds_every_frame_the_trace_pose_and_the_scenario_map(time
             for t, f in rx] == [ln + " R" for ln in robot]
     assert table["/robot/pose"] == ("foxglove.PoseInFrame", "protobuf", "protobuf", rows)
     assert table["/robot/pose_true"][3] == rows and table["/sim/trace"][3] == rows
+    t_end = float(read_trace(out / "trace_sil.csv").data[-1, 0])
+    assert table["/robot/path"][0] == "foxglove.PosesInFrame" and 2 <= table["/robot/path"][3] <= t_end / 0.5 + 2
     assert table["/can/Pose"][3] == sum(1 for ln in robot if ln.split()[2].startswith(f"{sc.node_id << 5 | 17:03X}#"))
     # one map snapshot at t = 0 and at each obstacle or goal change of the scenario
     changes = {0.0} | {iv.t_from for iv in obstacle_intervals(sc)} | {
