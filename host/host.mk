@@ -2,7 +2,7 @@
 # Its pytest suite is tests/python/host (run by `make test-python`); this
 # fragment adds the benchmark and a quick test target of its own.
 
-.PHONY: bench-gesture test-host
+.PHONY: bench-gesture bench-console test-host
 
 # Gesture pipeline frames per second on one core (OpenCV threads pinned to 1)
 # at 640x480 and 1280x720, with the naive full-resolution pipeline as peer.
@@ -10,6 +10,13 @@ BENCH_TARGETS += bench-gesture
 bench-gesture: setup-venv
 	@mkdir -p $(BUILD)/bench
 	$(PY) -m swipenav_host.bench -o $(BUILD)/bench/gesture_fps.part.json
+
+# The daemon's frames per second with the operator console off and on (a
+# WebSocket client taking every picture it can get), 640x480.
+BENCH_TARGETS += bench-console
+bench-console: setup-venv
+	@mkdir -p $(BUILD)/bench
+	$(PY) -m swipenav_host.console_bench -o $(BUILD)/bench/console_fps.part.json
 
 # Only the host tests (not part of `make test`, which runs them via pytest).
 test-host: setup-venv
