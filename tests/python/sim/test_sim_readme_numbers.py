@@ -1,18 +1,23 @@
 """The Figure 5 numbers the README prints (its `make demo` table and the
-percentage under it) are what the SIL gives today, to the digits shown."""
+percentage under it: the paper's two runs and the robust and auto modes on
+the same square, body clearance) are what the SIL gives today, to the digits
+shown."""
 
 from __future__ import annotations
 
 import re
 
-from swipenav_sim.metrics import compute_metrics
+from swipenav_sim.metrics import body_radius_m, compute_metrics
 from swipenav_sim.scenario import final_goal, obstacle_intervals
+
+
+RUNS = ("constant", "gesture", "robust", "auto")
 
 
 def _readme_rows(repo_root) -> dict[str, list[str]]:
     text = (repo_root / "README.md").read_text()
     rows = {}
-    for run in ("constant", "gesture"):
+    for run in RUNS:
         m = re.search(rf"^{run}\s+([0-9.]+)\s+([0-9.]+)\s+(yes|no)\s+([0-9.]+)\s+([0-9.]+)\s*$", text, re.M)
         assert m, f"README has no {run} row in the Figure 5 table"
         rows[run] = list(m.groups())
@@ -25,9 +30,9 @@ def _readme_rows(repo_root) -> dict[str, list[str]]:
 def test_readme_figure5_table_matches_the_sil(golden, repo_root) -> None:
     rows = _readme_rows(repo_root)
     got = {}
-    for run in ("constant", "gesture"):
+    for run in RUNS:
         sc, sil, _ = golden(f"fig5_{run}")
-        m = compute_metrics(sil.trace, obstacle_intervals(sc), final_goal(sc))
+        m = compute_metrics(sil.trace, obstacle_intervals(sc), final_goal(sc), robot_radius_m=body_radius_m(sc))
         got[run] = m
         path, t_goal, reached, clearance, final = rows[run]
         assert f"{m.path_length_m:.3f}" == path
