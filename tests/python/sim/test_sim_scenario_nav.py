@@ -15,7 +15,6 @@ import pytest
 from swipenav_host import protocol
 from swipenav_sim import scenario as S
 from swipenav_sim.cli import main as cli_main
-from swipenav_sim.engines import DEFAULT_SIL
 from swipenav_sim.errors import ScenarioError
 from swipenav_sim.metrics import body_radius_m, compute_metrics
 from swipenav_sim.trace import COL, COLUMNS, Trace
@@ -167,16 +166,15 @@ def test_reported_unreachable_and_its_reason_come_from_the_trace() -> None:
     assert not m.reported_unreachable and m.unreachable_reason is None
 
 
-def test_cli_run_reports_body_clearance_by_default_and_honours_robot_radius(tmp_path: Path) -> None:
-    if not DEFAULT_SIL.is_file():
-        pytest.skip("SIL not built")
+def test_cli_run_reports_body_clearance_by_default_and_honours_robot_radius(tmp_path: Path,
+                                                                           sil_binary: Path) -> None:
     scen = tmp_path / "s.toml"
     scen.write_text('name = "s"\nduration_s = 1.0\n[goal]\nx = 5.0\ny = 0.0\n[robot]\nbody_radius = 0.3\n'
                     '[[obstacles]]\nshape = "circle"\nx = 0.0\ny = 1.0\nradius = 0.2\n')
     out = tmp_path / "o"
-    assert cli_main(["run", str(scen), "-o", str(out)]) == 0
+    assert cli_main(["run", str(scen), "-o", str(out), "--sil", str(sil_binary)]) == 0
     body = json.loads((out / "metrics.json").read_text())["engines"]["sil"]
-    assert cli_main(["run", str(scen), "-o", str(out), "--robot-radius", "0"]) == 0
+    assert cli_main(["run", str(scen), "-o", str(out), "--robot-radius", "0", "--sil", str(sil_binary)]) == 0
     centre = json.loads((out / "metrics.json").read_text())["engines"]["sil"]
     assert body["robot_radius_m"] == 0.3 and centre["robot_radius_m"] == 0.0
     assert body["min_clearance_m"] == pytest.approx(centre["min_clearance_m"] - 0.3)

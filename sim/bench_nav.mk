@@ -1,0 +1,22 @@
+# sim/bench_nav.mk - the navigation benchmark (issue 8): the seeded scene
+# suite (swipenav_sim.scenes, ground truth from shapely + networkx) run in
+# modes paper, robust and auto through the lockstep SIL, in batches over two
+# worker processes.
+#
+#   make bench-nav   (in BENCH_TARGETS) -> build/bench/nav.part.json (collected
+#                    into results.json by `make bench`), nav_results.json,
+#                    nav_worst.png; prints the table and the targets. Exits 0
+#                    when targets are missed (they are reported), non-zero
+#                    when the benchmark itself cannot run.
+#
+# BENCH_NAV_ARGS passes options to swipenav-bench-nav (see its --help), e.g.
+#   make bench-nav BENCH_NAV_ARGS="--count 60 --modes robust"
+
+BENCH_NAV_ARGS ?=
+
+.PHONY: bench-nav
+bench-nav: $(BUILD)/sim/swipenav-sil | $(SETUP_VENV_STAMP)
+	@mkdir -p $(BUILD)/bench
+	@$(VENV)/bin/swipenav-bench-nav --sil $(BUILD)/sim/swipenav-sil --out $(BUILD)/bench $(BENCH_NAV_ARGS)
+
+BENCH_TARGETS += bench-nav
