@@ -631,12 +631,14 @@ class RobotModel:
             if res.unreachable != nav.REASON_NONE:
                 self._unreachable(res.unreachable)
                 return
-            if self.follow_mode == nav.FOLLOW_AUTO:  # after the following: acts from the next step on
-                self.w_o = nav.auto_w_o(self.w_o, target, sensed.clearance, cfg.planner_divider * DT, w_lo, w_hi)
             self.nav_state = res.nav_state
             self.floor_active = res.floor_active
             self.ref_r = (res.v + res.dv) / cfg.wheel_radius  # eq. (18)
             self.ref_l = (res.v - res.dv) / cfg.wheel_radius
+        if self.follow_mode == nav.FOLLOW_AUTO:
+            # section 8: every planner step (holding still for the first plan
+            # too), after the following: the new w_o acts from the next step on
+            self.w_o = nav.auto_w_o(self.w_o, target, sensed.clearance, cfg.planner_divider * DT, w_lo, w_hi)
         nv.snapshot(table, (x, y), self.goal_fx, self.params)
 
 
@@ -669,10 +671,29 @@ class RunConfig:
                    settle_s=conf.get("settle_s", 0.0))
 
 
+@dataclass(frozen=True)
+class NavRecord:
+    """The model's NavStatus fields after one planner step (what the
+    firmware's next NavStatus frame reports)."""
+
+    t: float
+    nav_state: int
+    floor_active: bool
+    waypoint_index: int
+    waypoint_count: int
+    escapes: int
+    plans: int
+    clearance: float
+    w_o: float
+    state: int
+    unreachable_reason: int
+
+
 def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantParams, cfg: FirmwareConfig,
-             trace_every: int = 10) -> Trace:
+             trace_every: int = 10, nav_log: list[NavRecord] | None = None) -> Trace:
     """Run the reference model; one trace row at t = 0 and then every
-    trace_every ticks (and at the last tick).
+    trace_every ticks (and at the last tick). nav_log, when given, gets a
+    NavRecord after every planner step.
 
     Lockstep as the SIL (sim/sil/sil_world.h): step k >= 1 integrates the plant
     over [(k-1) ms, k ms] with the voltages of the previous tick, delivers the
@@ -720,6 +741,11 @@ def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantPa
         odo.update(plant.encoder_counts())
         if k % cfg.planner_divider == 0:
             robot.plan(odo.x, odo.y, odo.theta)
+            if nav_log is not None:
+                nv = robot.navigator
+                nav_log.append(NavRecord(t, robot.nav_state, robot.floor_active, nv.k if nv.plan else 0,
+                                         len(nv.waypoints) if nv.plan else 0, nv.escapes, nv.plans,
+                                         robot.clearance_m, robot.w_o, robot.state, robot.unreachable_reason))
         # unreachable "stops" (docs/navigation.md 2, 7): braked to 0 rad/s as in goal_reached / stopped
         if robot.state in (STATE_RUNNING, STATE_GOAL_REACHED, STATE_STOPPED, STATE_UNREACHABLE):
             u_r = pi_r.step(robot.ref_r, odo.w_r)

@@ -595,8 +595,9 @@ class Navigator:
         s_g = max(min_speed / k_q, d_goal / slow_radius) if d_goal < slow_radius else 1.0
         v0 = k_q * max(0.0, dx * hx + dy * hy) * s_g
         v, active = floor_speed(v0, sensed.near, theta, margin)
-        if v == 0.0 and v0 > 0.0:
-            state = NAV_FLOOR_HOLD  # spec leaves open the precedence: floor_hold over escaping
+        if v == 0.0 and v0 > 0.0 and state != NAV_ESCAPING:
+            # escaping is shown for the whole NAV_ESCAPE_MS (section 7), floor_hold otherwise
+            state = NAV_FLOOR_HOLD
         return StepResult(v, dv, REASON_NONE, state, active)
 
 
