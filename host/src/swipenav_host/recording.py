@@ -660,13 +660,28 @@ def candump_to_mcap(src: str | Path, dst: str | Path, *, node: Optional[int] = N
     return ses.counts
 
 
-def mcap_to_candump(src: str | Path, dst: str | Path) -> int:
+def mcap_to_candump(src: str | Path, dst: str | Path, *, only: str = "", keep_direction: bool = True,
+                    relative: bool = False) -> int:
+    """Write /can/frames as a candump -l log. The defaults undo candump2mcap
+    exactly; only="tx" (or "rx"), keep_direction=False and relative=True
+    (times from the first frame kept) make a log the SIL replays (--frames)."""
     frames, meta = read_can_frames(src)
     try:
         width = int(meta.get("seconds_width", 0))
         digits = int(meta.get("fraction_digits", 6))
     except ValueError:
         width, digits = 0, 6
+    if only:
+        frames = [f for f in frames if f.direction == only]
+        if not frames:
+            raise RecordingError(f"{src}: no {only} frames in {TOPIC_CAN}")
+    if relative:
+        t0 = frames[0].t_ns
+        frames = [replace(f, t_ns=f.t_ns - t0) for f in frames]
+        if any(f.t_ns < 0 for f in frames):
+            raise RecordingError(f"{src}: timestamps go back before the first frame: cannot make them relative")
+    if not keep_direction:
+        frames = [replace(f, direction="") for f in frames]
     return write_candump(dst, frames, seconds_width=width, fraction_digits=min(max(digits, 1), 9))
 
 
@@ -890,7 +905,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap = ArgParser(prog="swipenav-mcap", description=DESCRIPTION, epilog=EPILOG)
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging")
-    sub = ap.add_subparsers(dest="cmd", required=True, parser_class=ArgParser)
+    sub = ap.add_subparsers(dest="cmd", required=True, parser_class=ArgParser, metavar="COMMAND",
+                            help="candump2mcap, mcap2candump or info (each has --help)")
     c = sub.add_parser("candump2mcap", help="candump -l log -> MCAP", description="Convert a candump -l log "
                        "into an MCAP file: /can/frames (raw), /can/<Message> (decoded), /robot/pose and "
                        "/map/scene for one node.")
@@ -903,6 +919,13 @@ def build_parser() -> argparse.ArgumentParser:
                        "messages of an MCAP file as a candump -l log (replayable with canplayer or the SIL).")
     m.add_argument("input", type=Path, help="MCAP file (IN.mcap)")
     m.add_argument("output", type=Path, help="candump -l log to write (OUT.log; overwritten)")
+    m.add_argument("--only", choices=("tx", "rx"), default="",
+                   help="only the frames sent (tx) or received (rx) by the recording side, e.g. a daemon "
+                        "session's own frames to replay into the SIL (default: all)")
+    m.add_argument("--no-direction", dest="keep_direction", action="store_false",
+                   help="leave out the R/T direction suffix (the SIL's --frames reader does not take it)")
+    m.add_argument("--relative", action="store_true",
+                   help="times in seconds from the first frame written (the SIL runs from t = 0)")
     i = sub.add_parser("info", help="channels, schemas and message counts of an MCAP file")
     i.add_argument("input", type=Path, help="MCAP file")
     return ap
@@ -919,7 +942,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             counts = candump_to_mcap(args.input, args.output, node=args.node)
             print(f"{args.output}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
         elif args.cmd == "mcap2candump":
-            n = mcap_to_candump(args.input, args.output)
+            n = mcap_to_candump(args.input, args.output, only=args.only, keep_direction=args.keep_direction,
+                                relative=args.relative)
             print(f"{args.output}: {n} frames")
         else:
             for topic, schema, senc, menc, n in summary(args.input):

@@ -160,6 +160,8 @@ def test_bad_files_are_one_line_errors_with_exit_2(tmp_path):
         (("mcap2candump", other, tmp_path / "o.log"), "no /can/frames messages"),
         (("mcap2candump", tmp_path / "good.mcap", tmp_path / "no" / "o.log"), "cannot write"),
         (("info", good), "not an MCAP file"),
+        (("mcap2candump", tmp_path / "good.mcap", tmp_path / "o.log", "--only", "tx"), "no tx frames"),
+        (("mcap2candump", tmp_path / "good.mcap", tmp_path / "o.log", "--only", "both"), "invalid choice"),
         (("frobnicate", good), "invalid choice"),
     ]
     for args, needle in cases:
@@ -173,6 +175,11 @@ def test_help_names_the_subcommands_and_what_is_kept():
     assert rc == 0 and "candump2mcap" in out and "mcap2candump" in out and "byte for byte" in " ".join(out.split())
     rc, out, _ = convert("candump2mcap", "--help")
     assert rc == 0 and "--node" in out
+    parser = recording.build_parser()
+    subs = [a for a in parser._actions if isinstance(getattr(a, "choices", None), dict)][0].choices.values()
+    for p in (parser, *subs):
+        for a in p._actions:
+            assert a.help, f"{p.prog}: {a.option_strings or a.dest} has no help"
 
 
 def test_candump_line_parser_and_formatter_agree_on_every_field():

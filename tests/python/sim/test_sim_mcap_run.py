@@ -117,3 +117,46 @@ def test_mcap_option_into_a_bad_place_is_a_one_line_error(sil_binary, scenario_d
                         "--engine", "reference", "--mcap"], capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert len(p.stderr.strip().splitlines()) == 1 and "is a directory" in p.stderr
+
+
+def test_a_recorded_daemon_session_replays_into_the_sil(sil_binary, tmp_path):
+    """gesture-daemon --record-session on the virtual bus, its own frames
+    taken back out (mcap2candump --only tx --no-direction --relative), fed
+    to the lockstep SIL: the firmware applies the w_o the swipes asked for."""
+    import io
+    import threading
+    import uuid
+
+    from swipenav_host import daemon, synth
+    from swipenav_sim.engines import run_sil
+    from swipenav_sim.params import read_plant_file
+    from swipenav_sim.scenario import Compiled, compile_scenario, parse_scenario
+
+    clip = tmp_path / "clip.avi"
+    synth.write_video(synth.scripted_scene(["right", "right", "left"], width=320, height=240, gap=0.5, lead=0.4,
+                                           tail=0.3), clip)
+    session = tmp_path / "session.mcap"
+    out = io.StringIO()
+    rc = daemon.main(["--video", str(clip), "--fast", "--json", "--interface", "virtual", "--channel",
+                      f"mcap-{uuid.uuid4().hex[:8]}", "--node", "1", "--record-session", str(session), "-q"],
+                     stdout=out, stop=threading.Event())
+    assert rc == 0
+    w_o = [json.loads(ln)["w_o"] for ln in out.getvalue().splitlines() if '"event":"w_o"' in ln]
+    assert w_o == [1.2, 1.4, 1.2]
+    log = tmp_path / "ops.log"
+    p = subprocess.run([str(BIN / "swipenav-mcap"), "mcap2candump", str(session), str(log), "--only", "tx",
+                        "--no-direction", "--relative"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    table, msgs, _ = read_mcap(session)
+    tx = [f for f in (json.loads(d) for _, d in msgs["/can/frames"]) if f["direction"] == "tx"]
+    ops = lines(log)
+    assert len(ops) == len(tx) and ops[0].startswith("(0.000000) ") and not ops[0].endswith((" T", " R"))
+    sc = parse_scenario({"name": "replay", "duration_s": 3.0, "node_id": 1, "autostart": False,
+                         "goal": {"x": 1.0, "y": 0.0}}, "replay", read_plant_file())
+    conf = compile_scenario(sc, tmp_path / "sil").conf_path
+    run = run_sil(Compiled(conf, log), tmp_path / "sil", sil=sil_binary, trace_every=1)
+    t_last = recording.read_candump(log).frames[-1].t_ns / 1e9
+    # the firmware applies a weight at its next planner step; its heartbeat timeout is 500 ms away
+    trace_w_o = run.trace.col("w_o")[run.trace.col("t_s") <= t_last + 0.1]
+    assert trace_w_o[-1] == pytest.approx(1.2, abs=1e-3)
+    assert max(trace_w_o) == pytest.approx(1.4, abs=1e-3)
