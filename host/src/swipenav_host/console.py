@@ -418,6 +418,7 @@ class ConsoleServer:
         self._error: Optional[BaseException] = None
         self._stopping: Optional[asyncio.Event] = None
         self._clients: set[_Client] = set()
+        self._sockets: set[Any] = set()  # open WebSockets, closed first on stop
         self._encoding = False
         self._last_encode = -1e9
         self._picture: tuple[bytes, dict[str, Any]] | None = None
@@ -473,7 +474,7 @@ class ConsoleServer:
         app.router.add_get("/api/state", self._api_state)
         app.router.add_get("/ws", self._ws)
         app.router.add_static("/static/", static_dir(), show_index=False)
-        runner = web.AppRunner(app, access_log=None, handle_signals=False)
+        runner = web.AppRunner(app, access_log=None, handle_signals=False, shutdown_timeout=1.0)
         await runner.setup()
         try:
             site = web.TCPSite(runner, self.host, self.port)
@@ -485,6 +486,8 @@ class ConsoleServer:
             self._ready.set()
             await self._stopping.wait()
         finally:
+            for ws in list(self._sockets):  # else cleanup waits for the browsers to hang up
+                await ws.close(code=1001, message=b"gesture-daemon stopped")
             await runner.cleanup()
 
     async def _index(self, request: Any) -> Any:
@@ -504,6 +507,7 @@ class ConsoleServer:
         await ws.prepare(request)
         client = _Client()
         self._clients.add(client)
+        self._sockets.add(ws)
         sender = asyncio.ensure_future(self._send_loop(ws, client))
         try:
             async for msg in ws:
@@ -518,7 +522,9 @@ class ConsoleServer:
                     self._ask_daemon()
         finally:
             sender.cancel()
+            await asyncio.gather(sender, return_exceptions=True)
             self._clients.discard(client)
+            self._sockets.discard(ws)
         return ws
 
     async def _send_loop(self, ws: Any, client: _Client) -> None:

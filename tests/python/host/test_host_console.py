@@ -450,3 +450,30 @@ def test_pictures_are_encoded_only_when_asked_and_detection_never_waits_for_them
         assert srv.pictures - before <= 1 + result["s"] / 0.5
     finally:
         srv.stop()
+
+
+def test_stopping_with_a_browser_connected_closes_its_websocket_at_once():
+    import aiohttp
+
+    srv = ConsoleServer(ConsoleState(), "127.0.0.1", 0)
+    srv.start()
+    got: list = []
+    connected = threading.Event()
+
+    async def client():
+        async with aiohttp.ClientSession() as s:
+            async with s.ws_connect(f"http://127.0.0.1:{srv.port}/ws") as ws:
+                connected.set()
+                while (m := await ws.receive(timeout=10)).type == aiohttp.WSMsgType.TEXT:
+                    pass
+                got.append((m.type, ws.close_code))
+
+    th = threading.Thread(target=lambda: asyncio.run(client()), daemon=True)
+    th.start()
+    assert connected.wait(5)
+    t0 = time.monotonic()
+    srv.stop()
+    took = time.monotonic() - t0
+    th.join(timeout=5)
+    assert took < 1.0 and not srv._thread.is_alive()
+    assert got and got[0][1] == 1001  # going away
