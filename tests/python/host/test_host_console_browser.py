@@ -369,3 +369,37 @@ def cfg_file(tmp_path: Path) -> Path:
     p = tmp_path / "console.toml"
     p.write_text("[can]\nreconnect_initial = 0.05\nreconnect_max = 0.1\n[console]\nmax_fps = 20\n")
     return p
+
+
+def test_console_says_the_camera_is_lost_while_the_daemon_waits_for_it(tmp_path, browser):
+    """gesture-daemon --camera on a device that is not there: the daemon
+    retries with backoff (and sends no heartbeat); the page stays up and says
+    why there is no picture."""
+    port = free_port()
+    stop = threading.Event()
+    rc: list[int] = []
+    missing = tmp_path / "video-missing"
+    th = threading.Thread(target=lambda: rc.append(daemon.main(
+        ["--camera", str(missing), "--dry-run", "--console", str(port), "--camera-backoff", "0.1"],
+        stdout=open(os.devnull, "w"), stop=stop)), daemon=True)
+    th.start()
+    try:
+        deadline = time.monotonic() + 10
+        while True:
+            try:
+                api_state(port)
+                break
+            except OSError:
+                assert time.monotonic() < deadline, "the console never answered"
+                time.sleep(0.05)
+        browser.get(f"http://127.0.0.1:{port}/")
+        wait_for(browser, lambda d: attr(d, "camera-status", "data-status") == "lost", 5, "the camera lost")
+        banner = browser.find_element("id", "camera-banner")
+        assert banner.is_displayed() and banner.text.startswith("camera lost: camera ")
+        assert "cannot open it" in banner.text and str(missing) in banner.text
+        assert attr(browser, "bus-status", "data-status") == "off" and attr(browser, "conn", "data-status") == "open"
+        browser.save_screenshot(str(SHOTS / "console-camera-lost.png"))
+    finally:
+        stop.set()
+        th.join(timeout=10)
+    assert not th.is_alive()
