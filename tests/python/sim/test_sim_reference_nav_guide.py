@@ -130,9 +130,10 @@ def mirrored_length(p: N.GuidePlan) -> int:
 @pytest.mark.parametrize("goal_x", [5.0, -5.0])
 def test_a_symmetric_tie_goes_the_tie_rules_way_every_time(goal_x: float) -> None:
     """A circle exactly on the line: both ways round have the same integer
-    length (mirror), so the side is the tie rule's, not geometry's: the way
-    through the lower-numbered vertices (k = 1, 2: the +y side) is found
-    first and kept."""
+    length (mirror), so the side is the tie rule's, not geometry's: of the
+    open nodes of equal f the smallest index goes first, so the +y vertices
+    (k = 1, 2) are expanded first and G (node 1) is closed through them
+    before the -y side can offer its equal cost."""
     plans = [plan([circle(goal_x / 2, 0.0, 0.3)], (goal_x, 0.0)) for _ in range(3)]
     p = plans[0]
     assert all(q.nodes == p.nodes and q.waypoints_fx == p.waypoints_fx for q in plans)

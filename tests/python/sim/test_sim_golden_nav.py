@@ -1,0 +1,222 @@
+"""Golden suite of the navigation modes (docs/navigation.md): the fixed-point
+firmware in the lockstep SIL against the float64 reference model
+(reference_nav.py), scene by scene, from the same compiled inputs.
+
+Paths within 2 mm both ways and 0.1 % in length (measured on 2026-12-15:
+9-38 um, 0.001-0.004 %); the same decisions exactly: the guide's waypoint
+count, plans and escapes (NavStatus), the state sequence and unreachable
+reason, the goal time. nav_state is compared while running, except where it
+is ill-conditioned: floor_hold means "the floor made v exactly 0", which at
+the floor's exponential approach is a matter of rounding (fixed point reaches
+0, float64 only tends to it), so tracking/floor_hold pairs at the floor are
+allowed.
+
+Two differences of the firmware from docs/navigation.md are pinned as strict
+xfails (they pass, and so fail here, once the firmware is fixed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swipenav_host import protocol
+from swipenav_sim import reference as R
+from swipenav_sim import reference_nav as N
+from swipenav_sim.compare import compare_traces
+from swipenav_sim.engines import EngineRun, run_sil
+from swipenav_sim.metrics import compute_metrics
+from swipenav_sim.params import DEFAULT_CONFIG_HEADER, load_plant, read_plant_file
+from swipenav_sim.scenario import (Scenario, compile_scenario, final_goal, load_scenario, obstacle_intervals,
+                                   read_conf, read_frames)
+from swipenav_sim.trace import STATE_RUNNING, STATE_UNREACHABLE, Trace
+
+SCENES = [
+    "nav_fig5_robust",            # the Figure 5 square, robust
+    "nav_fig5_auto",              # the same in auto
+    "nav_tie_robust",             # decision: circle exactly on the line, the tie rule's side
+    "nav_wall_gap_robust",        # decision: through the gap of a wall
+    "nav_cup_auto",               # decision: round the outside of a cup on the line
+    "nav_door_auto",              # level-2 door, auto raises w_o
+    "nav_swipes_robust",          # w_o swipes and target changes (replans)
+    "nav_slot_robust",            # escapes, then unreachable / no_progress
+    "nav_enclosed_robust",        # unreachable / no_path
+    "nav_goal_in_obstacle_auto",  # unreachable / goal_in_obstacle
+    "nav_floor_paper",            # paper mode held at the floor
+]
+# Known firmware deviations (see the xfails below) make these columns differ
+# in these scenes; everything else is compared there too.
+GOAL_IN_OBSTACLE_SCENE = "nav_goal_in_obstacle_auto"
+PAPER_FLOOR_SCENE = "nav_floor_paper"
+
+DEVIATION_M = 0.002
+LENGTH_REL = 0.001
+NEAR_S = 0.05  # allowed offset of a discrete change between the two
+
+
+@dataclass
+class Golden:
+    sc: Scenario
+    sil: EngineRun
+    ref: Trace
+    nav: list[R.NavRecord]
+    sil_nav: list[tuple[float, dict]]  # NavStatus frames the SIL sent
+
+
+class GoldenNavRuns:
+    def __init__(self, sil: Path, scenario_dir: Path, out: Path) -> None:
+        self.sil, self.scenario_dir, self.out = sil, scenario_dir, out
+        self.cache: dict[str, Golden] = {}
+
+    def __call__(self, name: str) -> Golden:
+        if name not in self.cache:
+            sc = load_scenario(self.scenario_dir / f"{name}.toml", read_plant_file())
+            out = self.out / name
+            compiled = compile_scenario(sc, out)
+            sil = run_sil(compiled, out, sil=self.sil)
+            conf = read_conf(compiled.conf_path)
+            plant = load_plant(overrides={k[len("plant."):]: v for k, v in conf.items() if k.startswith("plant.")})
+            log: list[R.NavRecord] = []
+            ref = R.simulate(R.RunConfig.from_conf(conf), read_frames(compiled.frames_path), plant,
+                             R.FirmwareConfig.from_header(DEFAULT_CONFIG_HEADER), nav_log=log)
+            assert sil.tx_log is not None
+            navs = []
+            for f in read_frames(sil.tx_log):
+                d = protocol.decode(f.frame)
+                if d is not None and d.name == "NavStatus":
+                    navs.append((f.t, d.signals))
+            self.cache[name] = Golden(sc, sil, ref, log, navs)
+        return self.cache[name]
+
+
+@pytest.fixture(scope="session")
+def golden_nav(sil_binary: Path, scenario_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> GoldenNavRuns:
+    return GoldenNavRuns(sil_binary, scenario_dir, tmp_path_factory.mktemp("golden_nav"))
+
+
+def near_change(t: np.ndarray, values: np.ndarray, when: float, within: float = NEAR_S) -> bool:
+    """Whether values (sampled at t) change within `within` s of `when`."""
+    ch = t[np.nonzero(np.diff(values))[0] + 1]
+    return bool(len(ch)) and float(np.min(np.abs(ch - when))) <= within + 1e-9
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_sil_path_follows_the_reference_path(golden_nav, scene: str) -> None:
+    g = golden_nav(scene)
+    c = compare_traces(g.sil.trace, g.ref)
+    assert max(c.max_deviation_m, c.max_deviation_back_m) < DEVIATION_M, c
+    if c.path_length_b_m > 0.05:
+        assert c.path_length_rel_diff < LENGTH_REL, c
+    else:  # it does not move: both stay put
+        assert c.path_length_a_m < 0.001, c
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_sil_and_reference_take_the_same_outcome(golden_nav, scene: str) -> None:
+    g = golden_nav(scene)
+    obst, goal = obstacle_intervals(g.sc), final_goal(g.sc)
+    ms = compute_metrics(g.sil.trace, obst, goal, 0.2)
+    mr = compute_metrics(g.ref, obst, goal, 0.2)
+    assert ms.reached_goal == mr.reached_goal
+    if ms.reached_goal:
+        assert abs(ms.time_to_goal_s - mr.time_to_goal_s) <= NEAR_S
+    s_st, r_st = g.sil.trace.col("state"), g.ref.col("state")
+    assert s_st[-1] == r_st[-1]
+    assert g.sil.trace.col("unreachable_reason")[-1] == g.ref.col("unreachable_reason")[-1]
+    if r_st[-1] == STATE_UNREACHABLE:
+        t = g.ref.col("t_s")
+        assert abs(t[np.argmax(s_st == STATE_UNREACHABLE)] - t[np.argmax(r_st == STATE_UNREACHABLE)]) <= NEAR_S
+    if ms.min_clearance_m is not None:
+        assert abs(ms.min_clearance_m - mr.min_clearance_m) < 0.001
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_sil_trace_columns_track_the_reference(golden_nav, scene: str) -> None:
+    """Rows at the same times: the state sequence except within 50 ms of a
+    transition, w_o (auto's too) to the DBC resolution, the robot's own body
+    clearance within 1 mm, the clearance target in force."""
+    g = golden_nav(scene)
+    n = min(len(g.sil.trace), len(g.ref))
+    a, b = g.sil.trace, g.ref
+    t = b.col("t_s")[:n]
+    np.testing.assert_allclose(a.col("t_s")[:n], t, atol=1e-9)
+    st_a, st_b = a.col("state")[:n], b.col("state")[:n]
+    for i in np.nonzero(st_a != st_b)[0]:
+        assert near_change(t, st_b, t[i]), f"state {st_a[i]} vs {st_b[i]} at t={t[i]}"
+    if scene != GOAL_IN_OBSTACLE_SCENE:
+        w_a, w_b = a.col("w_o")[:n], b.col("w_o")[:n]
+        assert np.max(np.abs(w_a - w_b)) < 2e-3, t[np.argmax(np.abs(w_a - w_b))]
+    c_a, c_b = a.col("clearance_m")[:n], b.col("clearance_m")[:n]
+    both = (c_a < 60) & (c_b < 60)
+    assert np.all(np.abs(c_a - c_b)[both] < 0.001)
+    # one says "nothing within the sense range", the other not: only at its edge
+    assert np.all(((c_a >= 60) == (c_b >= 60)) | (np.minimum(c_a, c_b) > N.NAV_SENSE_RANGE - 0.01))
+    np.testing.assert_allclose(a.col("clearance_target_m")[:n], b.col("clearance_target_m")[:n], atol=1e-3)
+
+
+def ref_record_at(g: Golden, t: float) -> R.NavRecord:
+    """The reference after its last planner step at or before t."""
+    ts = np.array([r.t for r in g.nav])
+    return g.nav[int(np.searchsorted(ts, t + 1e-9) - 1)]
+
+
+@pytest.mark.parametrize("scene", SCENES)
+def test_sil_nav_status_reports_the_reference_decisions(golden_nav, scene: str) -> None:
+    """Every NavStatus the SIL sent against the reference at the same step:
+    the guide's waypoint count, plans and escapes exactly, the waypoint index
+    and nav_state except within 50 ms of a change (and the tracking /
+    floor_hold pairs of the floor, see the module doc)."""
+    g = golden_nav(scene)
+    ts = np.array([r.t for r in g.nav])
+    series = {k: np.array([getattr(r, k) for r in g.nav], dtype=float)
+              for k in ("waypoint_count", "plans", "escapes", "waypoint_index", "nav_state", "state")}
+    margin = N.fx_float(R.FirmwareConfig.from_header().clearance_margin_fx)
+    assert len(g.sil_nav) > 5
+    checked = 0
+    for t, s in g.sil_nav:
+        r = ref_record_at(g, t)
+        for k in ("waypoint_count", "plans", "escapes"):
+            if not near_change(ts, series[k], t, 0.02):
+                assert s[k] == getattr(r, k), f"{k} {s[k]} vs {getattr(r, k)} at t={t}"
+        if not near_change(ts, series["waypoint_index"], t):
+            assert s["waypoint_index"] == r.waypoint_index, f"waypoint_index at t={t}"
+        if r.state != STATE_RUNNING or near_change(ts, series["nav_state"], t) or \
+                near_change(ts, series["state"], t):
+            continue
+        at_floor = r.clearance < margin + N.NAV_FLOOR_BUFFER + 0.001
+        if at_floor and {s["nav_state"], r.nav_state} <= {N.NAV_TRACKING, N.NAV_FLOOR_HOLD}:
+            continue
+        if scene == PAPER_FLOOR_SCENE and r.nav_state == N.NAV_FLOOR_HOLD:
+            continue  # the xfail below
+        assert s["nav_state"] == r.nav_state, f"nav_state {s['nav_state']} vs {r.nav_state} at t={t}"
+        checked += 1
+    assert checked > 0 or scene in (GOAL_IN_OBSTACLE_SCENE, "nav_enclosed_robust")
+
+
+def test_the_tie_is_broken_to_the_same_side_by_both(golden_nav) -> None:
+    g = golden_nav("nav_tie_robust")
+    for tr in (g.sil.trace, g.ref):
+        x, y = tr.col("x_true_m"), tr.col("y_true_m")
+        assert y[np.argmin(np.abs(x - 2.0))] > 0.5  # the +y side, round the circle at (2, 0)
+
+
+@pytest.mark.xfail(strict=True, reason="firmware: goal_in_obstacle is found at the first plan (t = 20 ms), "
+                                       "not at Start as docs/navigation.md section 2 says; meanwhile auto "
+                                       "has moved w_o to w_o_min")
+def test_sil_reports_goal_in_obstacle_at_start(golden_nav) -> None:
+    g = golden_nav(GOAL_IN_OBSTACLE_SCENE)
+    t, st = g.sil.trace.col("t_s"), g.sil.trace.col("state")
+    assert st[np.isclose(t, 0.01)][0] == STATE_UNREACHABLE
+    assert g.sil.trace.col("w_o")[-1] == pytest.approx(g.ref.col("w_o")[-1], abs=1e-3)
+
+
+@pytest.mark.xfail(strict=True, reason="firmware: nav_state stays off in paper mode while the floor holds the "
+                                       "robot (v = 0, v0 > 0); docs/navigation.md section 6 (every mode) says "
+                                       "floor_hold")
+def test_sil_reports_floor_hold_in_paper_mode(golden_nav) -> None:
+    g = golden_nav(PAPER_FLOOR_SCENE)
+    assert (g.ref.col("nav_state") == N.NAV_FLOOR_HOLD).any()
+    assert any(s["nav_state"] == N.NAV_FLOOR_HOLD for _t, s in g.sil_nav)
