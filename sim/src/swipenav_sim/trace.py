@@ -3,7 +3,9 @@ these columns (one row every trace_every ticks of 1 ms).
 
 Columns: t_s, true pose (plant), estimated pose (odometry), measured v and
 omega (eqs. 1-2), wheel speeds, motor voltages, active weights, robot state
-(0 idle, 1 running, 2 goal_reached, 3 stopped, 4 fault).
+(Status.state: 0 idle, 1 running, 2 goal_reached, 3 stopped, 4 fault, 5
+unreachable), and the navigation columns (NavStatus.nav_state,
+Status.unreachable_reason, the robot's body clearance and clearance target).
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from swipenav_host import protocol
 
 from .errors import SimInputError
 
@@ -27,7 +31,12 @@ COLUMNS: tuple[str, ...] = (
 )
 COL = {name: i for i, name in enumerate(COLUMNS)}
 
-STATE_IDLE, STATE_RUNNING, STATE_GOAL_REACHED, STATE_STOPPED, STATE_FAULT, STATE_UNREACHABLE = range(6)
+# The trace's state column holds Status.state; its values come from the DBC's
+# value table, not from a copy of it.
+_STATE = {str(name): int(value) for value, name in
+          protocol.message("Status").get_signal_by_name("state").choices.items()}
+STATE_IDLE, STATE_RUNNING, STATE_GOAL_REACHED = _STATE["idle"], _STATE["running"], _STATE["goal_reached"]
+STATE_STOPPED, STATE_FAULT, STATE_UNREACHABLE = _STATE["stopped"], _STATE["fault"], _STATE["unreachable"]
 
 
 @dataclass

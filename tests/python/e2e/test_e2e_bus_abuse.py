@@ -26,7 +26,9 @@ SPEED = 2.0
 FLOOD_EACH = 3000
 REPEAT = 8  # each malformed frame this many times
 
-REASON = {"bad_length": 1, "out_of_range": 2, "bad_index": 3, "unknown_command": 4, "nothing_selected": 6}
+# reject reasons by name, from the DBC's value table (not a copy of it)
+REASON = {str(name): value for value, name in
+          protocol.message("CommandReject").get_signal_by_name("reason").choices.items()}
 
 
 def _loose(name: str, **signals: Any) -> bytes:
