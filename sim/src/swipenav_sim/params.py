@@ -108,7 +108,7 @@ _INT_SUFFIX_RE = re.compile(r"\b(0[xX][0-9A-Fa-f]+|\d+)[uUlL]+\b")
 _CAST_RE = re.compile(r"\(\s*(?:u?int(?:8|16|32|64)_t|fx_t|fx_unit_t|unsigned|int|long|follow_mode_t)\s*\)")
 _COMMENT_RE = re.compile(r"/\*.*?\*/|//[^\n]*", re.S)
 # Enumerators of the core's headers that configuration values may name.
-_ENUMS = {"FOLLOW_PAPER": 1, "FOLLOW_PRACTICAL": 2}
+_ENUMS = {"FOLLOW_PAPER": 1, "FOLLOW_PRACTICAL": 2, "FOLLOW_ROBUST": 3, "FOLLOW_AUTO": 4}
 
 
 @dataclass(frozen=True)

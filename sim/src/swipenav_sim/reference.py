@@ -41,6 +41,12 @@ Model:
   slow_radius to min_speed (practical mode), phi = wrap(atan2(dir) - theta),
   dv = K_phi phi, v_R,L = v +- dv, wheel refs v_R,L / r; inside the goal
   tolerance everything stops and the state becomes goal_reached.
+* Navigation (docs/navigation.md, coded in reference_nav.py): the body
+  clearance and its floor in every mode (paper's planner keeps the point
+  robot: the floor only lowers v, and never on Figure 5), SetNavParams,
+  robust/auto (guide path, bounded repulsion, watchdog and escape, auto's
+  w_o) and state unreachable with its reason (braked to 0 rad/s, as
+  stopped).
 """
 
 from __future__ import annotations
