@@ -23,13 +23,15 @@ M = 0.05 m. A scene is kept
   R_B + M + SLACK_REACHABLE (0.03 m): passable with room to spare, and
 * as unreachable only if no path exists even at R_B;
 
-anything in between is ambiguous for a robot that keeps the floor, and the
-family draws again (``Scene.attempts`` counts the draws). A reachable scene
+(the first test with polygons circumscribing the buffered arcs, the second
+with inscribed ones: both err toward rejecting a scene); anything in between
+is ambiguous for a robot that keeps the floor, and the family draws again
+(``Scene.attempts`` counts the draws). A reachable scene
 whose shortest path at R_B is more than ROUTE_TOLERANCE (3 %) shorter than at
-R_B + M + 0.01 (the firmware's fallback inflation) is redrawn too: its
-shortest route squeezes through a gap the floor forbids, so the ratio to it
-would measure the floor, not the navigation. Start and goal must
-be at least R_B + M + SLACK_ENDPOINT (0.02 m) from every obstacle, except in
+R_B + M + 0.01 (the firmware's fallback inflation; circumscribed polygons) is
+redrawn too: its shortest route squeezes through a gap the floor forbids, so
+the ratio to it would measure the floor, not the navigation. Start and goal
+must be at least R_B + M + SLACK_ENDPOINT (0.02 m) from every obstacle, except in
 the families that test exactly that (start close: the start; goal in
 obstacle: the goal). In the start-close family the reachability test keeps
 the obstacles near the start buffered only up to the start's own distance
@@ -49,7 +51,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from .scenario import Obstacle, Scenario, parse_scenario
-from .shortest import obstacle_distance, path_exists, shortest_path
+from .shortest import QUAD_SEGS_EXISTS, QUAD_SEGS_PATH, obstacle_distance, path_exists, shortest_path
 
 R_B = 0.20
 MARGIN = 0.05
@@ -455,6 +457,14 @@ def _valid_table(draft: Draft) -> str:
     return ""
 
 
+def _capped(ob: Obstacle, inflate: float, d_start: float, quad_segs: int) -> tuple[Obstacle, float]:
+    """(ob, the inflation up to `inflate` whose circumscribed polygon at
+    quad_segs keeps the start, d_start away, outside)."""
+    c = math.cos(math.pi / (4 * quad_segs))
+    r = ob.half_x if ob.shape == "circle" else 0.0
+    return ob, min(inflate, (r + d_start - 1e-3) * c - r)
+
+
 def label(draft: Draft) -> Verdict:
     """The ambiguity rules of the module docstring."""
     bad = _valid_table(draft)
@@ -475,15 +485,16 @@ def label(draft: Draft) -> Verdict:
         return Verdict(False, "start inside the clearance floor")
     if draft.expect_reachable:
         big = R_B + MARGIN + SLACK_REACHABLE
-        test = [(ob, min(big, ds - 1e-3)) if draft.exempt_start else (ob, big) for ob, ds in zip(obst, d_s)]
-        if not path_exists(test, start, goal, big):
+        test = [_capped(ob, big, ds, QUAD_SEGS_EXISTS) if draft.exempt_start else (ob, big)
+                for ob, ds in zip(obst, d_s)]
+        if not path_exists(test, start, goal, big, outer=True):
             return Verdict(False, "not passable with room to spare")
         sp = shortest_path(obst, start, goal, R_B)
         if not sp.reachable:  # cannot happen after the test above, barring polygon resolution
             return Verdict(False, "no visibility-graph path")
-        floor = [(ob, min(FLOOR_INFLATE, ds - 1e-3)) if draft.exempt_start else (ob, FLOOR_INFLATE)
+        floor = [_capped(ob, FLOOR_INFLATE, ds, QUAD_SEGS_PATH) if draft.exempt_start else (ob, FLOOR_INFLATE)
                  for ob, ds in zip(obst, d_s)]
-        sp_floor = shortest_path(floor, start, goal, FLOOR_INFLATE)  # type: ignore[arg-type]
+        sp_floor = shortest_path(floor, start, goal, FLOOR_INFLATE, outer=True)  # type: ignore[arg-type]
         if not sp_floor.reachable or sp_floor.length_m > ROUTE_TOLERANCE * sp.length_m:  # type: ignore[operator]
             return Verdict(False, "the shortest route needs a gap the floor forbids")
         return Verdict(True, shortest=sp)

@@ -19,7 +19,9 @@ Buffered arcs are polygons with ``quad_segs`` segments per quarter circle,
 whose vertices lie on the true arc: the polygon is inscribed, so the length
 is a slight underestimate of the true shortest path (at most about 0.8 % for
 quad_segs = 4), which makes the benchmark's path ratio a little stricter,
-never more lenient.
+never more lenient. With ``outer=True`` the polygon is scaled out to
+circumscribe the true shape instead (its edges touch the arc), for the tests
+that must not find a gap wider than it is.
 
 ``path_exists`` answers reachability from the free space's connected
 components (a bounded world of +-BOUND_M m), with a finer polygonisation.
@@ -63,21 +65,25 @@ def footprint(ob: Obstacle) -> BaseGeometry:
     return shapely.LineString([(ob.x - ob.half_x, ob.y - ob.half_y), (ob.x + ob.half_x, ob.y + ob.half_y)])
 
 
-def inflated(ob: Obstacle | tuple[Obstacle, float], inflate: float, quad_segs: int) -> BaseGeometry:
+def inflated(ob: Obstacle | tuple[Obstacle, float], inflate: float, quad_segs: int,
+             outer: bool = False) -> BaseGeometry:
     """The obstacle buffered by `inflate` [m] (a circle is buffered from its
     centre, so its polygon has quad_segs segments per quarter at the final
-    radius). A (obstacle, own_inflate) pair overrides `inflate`."""
+    radius). A (obstacle, own_inflate) pair overrides `inflate`. outer: the
+    arcs' polygons circumscribe them (radius / cos(half a segment's angle))
+    instead of being inscribed."""
     if isinstance(ob, tuple):
         ob, inflate = ob
+    grow = 1.0 / math.cos(math.pi / (4 * quad_segs)) if outer else 1.0
     if ob.shape == "circle":
-        return shapely.Point(ob.x, ob.y).buffer(ob.half_x + inflate, quad_segs=quad_segs)
+        return shapely.Point(ob.x, ob.y).buffer((ob.half_x + inflate) * grow, quad_segs=quad_segs)
     if ob.half_x > 0 and ob.half_y > 0:
         base: BaseGeometry = shapely.box(ob.x - ob.half_x, ob.y - ob.half_y, ob.x + ob.half_x, ob.y + ob.half_y)
     elif ob.half_x == 0 and ob.half_y == 0:
         base = shapely.Point(ob.x, ob.y)
     else:
         base = shapely.LineString([(ob.x - ob.half_x, ob.y - ob.half_y), (ob.x + ob.half_x, ob.y + ob.half_y)])
-    return base.buffer(inflate, quad_segs=quad_segs) if inflate > 0 else base
+    return base.buffer(inflate * grow, quad_segs=quad_segs) if inflate > 0 else base
 
 
 def obstacle_distance(ob: Obstacle, x: float, y: float) -> float:
@@ -85,19 +91,21 @@ def obstacle_distance(ob: Obstacle, x: float, y: float) -> float:
     return float(shapely.distance(footprint(ob), shapely.Point(x, y)))
 
 
-def _union(obstacles: Iterable[Obstacle | tuple[Obstacle, float]], inflate: float, quad_segs: int) -> BaseGeometry:
-    polys = [inflated(ob, inflate, quad_segs) for ob in obstacles]
+def _union(obstacles: Iterable[Obstacle | tuple[Obstacle, float]], inflate: float, quad_segs: int,
+           outer: bool = False) -> BaseGeometry:
+    polys = [inflated(ob, inflate, quad_segs, outer) for ob in obstacles]
     polys = [p for p in polys if not p.is_empty and p.area > 0]
     return shapely.union_all(polys) if polys else shapely.Polygon()
 
 
 def path_exists(obstacles: Sequence[Obstacle | tuple[Obstacle, float]], start: Sequence[float],
-                goal: Sequence[float], inflate: float, quad_segs: int = QUAD_SEGS_EXISTS) -> bool:
+                goal: Sequence[float], inflate: float, quad_segs: int = QUAD_SEGS_EXISTS,
+                outer: bool = False) -> bool:
     """Whether the start and the goal lie in the same connected component of
     the free space (outside every obstacle buffered by `inflate`)."""
     s, g = shapely.Point(start[0], start[1]), shapely.Point(goal[0], goal[1])
     world = shapely.box(-BOUND_M, -BOUND_M, BOUND_M, BOUND_M)
-    free = world.difference(_union(obstacles, inflate, quad_segs))
+    free = world.difference(_union(obstacles, inflate, quad_segs, outer))
     for part in getattr(free, "geoms", [free]):
         if part.contains(s):
             return bool(part.contains(g))
@@ -117,10 +125,11 @@ def _rings(geom: BaseGeometry) -> list[np.ndarray]:
 
 
 def shortest_path(obstacles: Sequence[Obstacle | tuple[Obstacle, float]], start: Sequence[float],
-                  goal: Sequence[float], inflate: float, quad_segs: int = QUAD_SEGS_PATH) -> ShortestPath:
+                  goal: Sequence[float], inflate: float, quad_segs: int = QUAD_SEGS_PATH,
+                  outer: bool = False) -> ShortestPath:
     """Shortest path of a body of radius `inflate` from start to goal (an
     (obstacle, own_inflate) pair buffers that obstacle by its own amount)."""
-    union = _union(obstacles, inflate, quad_segs)
+    union = _union(obstacles, inflate, quad_segs, outer)
     s = (float(start[0]), float(start[1]))
     g = (float(goal[0]), float(goal[1]))
     if not union.is_empty and (union.contains(shapely.Point(s)) or union.contains(shapely.Point(g))):
@@ -153,7 +162,10 @@ def shortest_path(obstacles: Sequence[Obstacle | tuple[Obstacle, float]], start:
         ok[v] = s1 * s2 >= 0.0
         return ok
 
-    keep = tangent(ii, d) & tangent(jj, -d) & (np.hypot(d[:, 0], d[:, 1]) > 0)
+    # two stages: most pairs already fail at their first end
+    keep = tangent(ii, d)
+    ii, jj, d = ii[keep], jj[keep], d[keep]
+    keep = tangent(jj, -d) & (np.hypot(d[:, 0], d[:, 1]) > 0)
     ii, jj = ii[keep], jj[keep]
     if n_v and len(ii):
         shapely.prepare(union)

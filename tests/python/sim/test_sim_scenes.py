@@ -195,3 +195,18 @@ def test_generator_gives_up_loudly_on_an_impossible_family(monkeypatch: pytest.M
     monkeypatch.setattr(SC, "MAX_ATTEMPTS", 5)
     with pytest.raises(SC.GeneratorError, match="cup scene 0: no unambiguous scene in 5 draws"):
         SC.generate_scene(1, "cup", 0)
+
+
+def test_outer_polygons_contain_the_true_shape_and_inner_ones_lie_inside_it() -> None:
+    import shapely
+    from swipenav_sim.shortest import inflated
+    for ob in (Obstacle("circle", 1.0, 2.0, 0.3, 0.0), Obstacle("box", -1.0, 0.5, 0.4, 0.2)):
+        for q in (4, 16):
+            fine = inflated(ob, 0.26, 256)
+            assert inflated(ob, 0.26, q, outer=True).buffer(1e-9).contains(fine)
+            assert fine.buffer(1e-9).contains(inflated(ob, 0.26, q))
+    # a start 0.1 m from a circle stays outside the capped, circumscribed test polygon
+    near = Obstacle("circle", 0.6, 0.0, 0.5, 0.0)
+    ob, infl = SC._capped(near, 0.28, 0.1, 4)
+    assert 0.0 < infl < 0.1
+    assert not inflated(ob, infl, 4, outer=True).contains(shapely.Point(0.0, 0.0))
