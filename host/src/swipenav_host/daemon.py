@@ -196,6 +196,14 @@ class Daemon:
                        "previous": change.previous, "clamped": change.clamped, "sent": sent,
                        "w_o": self.applied_w_o, **({"dry_run": True} if self.link is None else {})})
 
+    def steer_text(self) -> Optional[str]:
+        """The status line's steering part in auto mode (None: the w_o one)."""
+        if self.steer != TARGET:
+            return None
+        robot = "?" if self.applied_target is None else f"{self.applied_target:.3f}"
+        w_o = "?" if self.applied_w_o is None else f"{self.applied_w_o:.3f}"
+        return f"target {self.target_policy.value:.3f} m (robot {robot})  w_o {w_o} (robot's)"
+
     def _service_link(self) -> None:
         if self.link is not None:
             self.link.poll()
@@ -264,7 +272,8 @@ class Daemon:
                 if self.preview or self.record_overlay_path:
                     img = self.overlay.draw(frame, self.t, self.pipeline.detector, self.pipeline.candidates,
                                             self.pipeline.classifier, self.policy.value, self.applied_w_o,
-                                            "-" if self.link is None else ("up" if self.link.up else "down"))
+                                            "-" if self.link is None else ("up" if self.link.up else "down"),
+                                            steer_text=self.steer_text())
                     if self.record_overlay_path:
                         self._writer(self.record_overlay_path, img, src.fps).write(img)
                     if self.preview:

@@ -23,7 +23,10 @@ class Overlay:
         self.recent.append(ev)
 
     def draw(self, frame: np.ndarray, t: float, detector: PenDetector, candidates: list[Candidate],
-             classifier: SwipeClassifier, w_o: float, applied: float | None, link: str) -> np.ndarray:
+             classifier: SwipeClassifier, w_o: float, applied: float | None, link: str,
+             steer_text: str | None = None) -> np.ndarray:
+        """steer_text replaces the w_o part of the status line (auto mode:
+        the clearance target and the robot's own w_o)."""
         img = frame.copy()
         h, w = img.shape[:2]
         if detector.mask is not None:
@@ -51,7 +54,8 @@ class Overlay:
             x0 = int(ev.x - ev.dx)
             cv2.arrowedLine(img, (x0, int(ev.y)), (int(ev.x), int(ev.y)), (0, 255, 0), 3, tipLength=0.2)
         applied_txt = "?" if applied is None else f"{applied:.3f}"
-        cv2.putText(img, f"w_o {w_o:.3f} (robot {applied_txt})  CAN {link}  t={t:.2f}s",
+        steer = steer_text or f"w_o {w_o:.3f} (robot {applied_txt})"
+        cv2.putText(img, f"{steer}  CAN {link}  t={t:.2f}s",
                     (8, h - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1, cv2.LINE_AA)
         return img
 

@@ -116,6 +116,7 @@ def test_auto_mode_swipes_move_the_clearance_target_and_leave_w_o_to_the_robot(c
     assert end["event"] == "end" and end["steer"] == "clearance_target"
     assert end["target"] == end["applied_target"] == 0.08 and end["applied_w_o"] == 2.5
     assert all(e["steer"] == "clearance_target" for e in events(lines, "swipe"))
+    assert d.steer_text() == "target 0.080 m (robot 0.080)  w_o 2.500 (robot's)"  # the overlay's status line
 
 
 def test_swipes_step_from_the_target_the_robot_reports(clips, channel, fake_robot, dbc):
