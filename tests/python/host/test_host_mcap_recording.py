@@ -61,6 +61,17 @@ def channel_table(summary) -> dict[str, tuple[str, str, str, int]]:
                        ch.message_encoding, counts[cid]) for cid, ch in summary.channels.items()}
 
 
+def convert_here(capsys, *args):
+    """swipenav-mcap in this process (fast); (exit status, stdout, stderr)."""
+    capsys.readouterr()
+    try:
+        rc = recording.main([str(a) for a in args])
+    except SystemExit as exc:
+        rc = exc.code
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
 def convert(*args):
     p = subprocess.run([str(BIN / "swipenav-mcap"), *map(str, args)], capture_output=True, text=True, timeout=60)
     return p.returncode, p.stdout, p.stderr
@@ -129,17 +140,17 @@ def test_timestamps_keep_their_nanoseconds_and_layout_only_values_when_mixed(tmp
     ("(1.000000) can0 123#00.11", "not ID#DATA"),
     ("(1.000000) can0 45123###80:00:11223344#00", "CAN XL"),
 ])
-def test_bad_candump_lines_are_one_line_errors_with_exit_2(tmp_path, line, needle):
+def test_bad_candump_lines_are_one_line_errors_with_exit_2(tmp_path, capsys, line, needle):
     src = tmp_path / "bad.log"
     src.write_text("(0.500000) can0 123#00\n" + line + "\n")
-    rc, out, err = convert("candump2mcap", src, tmp_path / "o.mcap")
+    rc, out, err = convert_here(capsys, "candump2mcap", src, tmp_path / "o.mcap")
     assert rc == 2 and "Traceback" not in err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and f"{src}:2:" in lines[0] and needle in lines[0], err
     assert not (tmp_path / "o.mcap").exists()
 
 
-def test_bad_files_are_one_line_errors_with_exit_2(tmp_path):
+def test_bad_files_are_one_line_errors_with_exit_2(tmp_path, capsys):
     good = tmp_path / "good.log"
     good.write_text("(0.500000) can0 123#00\n")
     assert convert("candump2mcap", good, tmp_path / "good.mcap")[0] == 0
@@ -164,8 +175,10 @@ def test_bad_files_are_one_line_errors_with_exit_2(tmp_path):
         (("mcap2candump", tmp_path / "good.mcap", tmp_path / "o.log", "--only", "both"), "invalid choice"),
         (("frobnicate", good), "invalid choice"),
     ]
+    rc, _, err = convert(*cases[0][0])  # once as a user runs it: no traceback from the installed command
+    assert rc == 2 and "Traceback" not in err and cases[0][1] in err
     for args, needle in cases:
-        rc, out, err = convert(*args)
+        rc, out, err = convert_here(capsys, *args)
         lines = err.strip().splitlines()
         assert rc == 2 and len(lines) == 1 and needle in lines[0] and "Traceback" not in err, (args, err)
 
@@ -311,8 +324,8 @@ def test_record_session_sees_the_map_frames_sent_while_it_runs(scripted_clip, ch
 
     th = threading.Thread(target=operator, daemon=True)
     th.start()
-    rc = daemon.main(["--video", str(scripted_clip.path), "--interface", "virtual", "--channel", channel,
-                      "--node", "2", "--record-session", str(path), "--linger", "0.3", "-q"],
+    rc = daemon.main(["--video", str(scripted_clip.path), "--fast", "--interface", "virtual", "--channel", channel,
+                      "--node", "2", "--record-session", str(path), "--linger", "1.5", "-q"],
                      stdout=io.StringIO(), stop=threading.Event())
     th.join(2)
     other.shutdown()
