@@ -11,7 +11,7 @@ the floor's exponential approach is a matter of rounding (fixed point reaches
 0, float64 only tends to it), so tracking/floor_hold pairs at the floor are
 allowed.
 
-Two differences of the firmware from docs/navigation.md are pinned as strict
+Three differences of the firmware from docs/navigation.md are pinned as strict
 xfails (they pass, and so fail here, once the firmware is fixed).
 """
 
@@ -220,3 +220,20 @@ def test_sil_reports_floor_hold_in_paper_mode(golden_nav) -> None:
     g = golden_nav(PAPER_FLOOR_SCENE)
     assert (g.ref.col("nav_state") == N.NAV_FLOOR_HOLD).any()
     assert any(s["nav_state"] == N.NAV_FLOOR_HOLD for _t, s in g.sil_nav)
+
+
+def test_bounds_scene_paths_agree(golden_nav) -> None:
+    g = golden_nav("nav_bounds_auto")
+    c = compare_traces(g.sil.trace, g.ref)
+    assert max(c.max_deviation_m, c.max_deviation_back_m) < DEVIATION_M and c.path_length_rel_diff < LENGTH_REL
+    np.testing.assert_allclose(g.sil.trace.col("w_o"), g.ref.col("w_o"), atol=2e-3)
+    assert g.ref.col("w_o")[g.ref.col("t_s") > 4.1].min() == pytest.approx(0.5)  # the new bounds act
+
+
+@pytest.mark.xfail(strict=True, reason="firmware: a SetNavParams that sets only the w_o bounds replans; "
+                                       "docs/navigation.md section 4 replans on a new body radius / margin / "
+                                       "target only (the DBC comment says 'robust and auto replan')")
+def test_sil_does_not_replan_on_new_w_o_bounds(golden_nav) -> None:
+    g = golden_nav("nav_bounds_auto")
+    assert g.nav[-1].plans == 1
+    assert g.sil_nav[-1][1]["plans"] == g.nav[-1].plans
