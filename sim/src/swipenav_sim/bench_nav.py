@@ -10,6 +10,8 @@ processes at once) and scores each run against the ground truth:
 * body contacts: runs whose body clearance reached 0, over every scene;
 * unreachable goals reported: unreachable scenes in which the robot
   reported state unreachable; false reports: reachable scenes in which it did;
+* min body clearance over every run, and floor breaches: runs whose body
+  clearance fell below the firmware's clearance floor (0.05 m);
 * timeouts: runs that neither reached the goal nor reported it unreachable
   within the duration cap (the robot still moving, or circling);
 * path / shortest: the true path up to goal_reached over the scene's shortest
@@ -51,7 +53,7 @@ from .errors import SilError, SimInputError
 from .metrics import compute_metrics, path_length
 from .params import DEFAULT_PLANT_FILE, REPO_ROOT
 from .scenario import FOLLOW_MODES, compile_scenario
-from .scenes import DEFAULT_COUNT, FAMILIES, R_B, UNREACHABLE_FAMILIES, Scene, family_counts, generate_scene
+from .scenes import DEFAULT_COUNT, FAMILIES, MARGIN, R_B, UNREACHABLE_FAMILIES, Scene, family_counts, generate_scene
 from .trace import COLUMNS, STATE_GOAL_REACHED, Trace, read_trace
 
 log = logging.getLogger("swipenav-bench-nav")
@@ -204,6 +206,7 @@ def summarise(runs: Iterable[dict[str, Any]]) -> dict[str, Any]:
     ratios = np.array([r["ratio"] for r in ok if r["ratio"] is not None])
     times = np.array([r["time_to_goal_s"] for r in ok])
     reported = sum(r["reported_unreachable"] for r in unreach)
+    clear = [r["min_body_clearance_m"] for r in runs if r.get("min_body_clearance_m") is not None]
     return {
         "scenes": len(runs), "reachable": len(reach), "unreachable": len(unreach),
         "success": len(ok), "success_pct": _pct(len(ok), len(reach)),
@@ -211,6 +214,8 @@ def summarise(runs: Iterable[dict[str, Any]]) -> dict[str, Any]:
         "unreachable_reported": int(reported), "unreachable_reported_pct": _pct(int(reported), len(unreach)),
         "false_unreachable_reports": sum(r["reported_unreachable"] for r in reach),
         "timeouts": sum(r["timed_out"] for r in runs),
+        "min_body_clearance_m": min(clear) if clear else None,
+        "floor_breaches": sum(c < MARGIN for c in clear),
         "ratio_median": float(np.median(ratios)) if len(ratios) else None,
         "ratio_p90": float(np.percentile(ratios, 90)) if len(ratios) else None,
         "ratio_max": float(np.max(ratios)) if len(ratios) else None,
@@ -246,6 +251,8 @@ def bench_parts(summary: dict[str, dict[str, Any]], wall_s: float, n_scenes: int
             ("unreachable_reported_pct", "nav_{m}_unreachable_reported", "%"),
             ("false_unreachable_reports", "nav_{m}_false_unreachable_reports", "runs"),
             ("timeouts", "nav_{m}_timeouts", "runs"),
+            ("floor_breaches", "nav_{m}_floor_breaches", "runs"),
+            ("min_body_clearance_m", "nav_{m}_min_body_clearance", "m"),
             ("ratio_median", "nav_{m}_path_over_shortest_median", "ratio"),
             ("ratio_p90", "nav_{m}_path_over_shortest_p90", "ratio"),
             ("time_to_goal_median_s", "nav_{m}_time_to_goal_median", "s")]
@@ -280,6 +287,8 @@ def format_tables(summary: dict[str, dict[str, Any]], families: dict[str, dict[s
             ("unreachable goals reported", "unreachable_reported_pct", ".1f", "%"),
             ("false unreachable reports", "false_unreachable_reports", "d", ""),
             ("timeouts (neither outcome)", "timeouts", "d", ""),
+            ("min body clearance [m]", "min_body_clearance_m", ".3f", ""),
+            ("floor breaches (< 0.05 m)", "floor_breaches", "d", ""),
             ("path / shortest, median", "ratio_median", ".3f", ""),
             ("path / shortest, p90", "ratio_p90", ".3f", ""),
             ("time to goal, median [s]", "time_to_goal_median_s", ".1f", "")]

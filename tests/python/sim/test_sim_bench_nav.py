@@ -84,6 +84,7 @@ def test_tiny_bench_run_writes_well_formed_results(tmp_path: Path, sil_binary: P
 def _run(mode: str, reachable: bool, success: bool = False, contact: bool = False, reported: bool = False,
          ratio: float | None = None, t: float | None = None, family: str = "cup") -> dict[str, Any]:
     return {"mode": mode, "family": family, "reachable": reachable, "success": success, "body_contact": contact,
+            "min_body_clearance_m": -0.01 if contact else 0.04 if reported else 0.1,
             "reported_unreachable": reported, "timed_out": not success and not reported, "ratio": ratio,
             "time_to_goal_s": t}
 
@@ -98,6 +99,7 @@ def test_summary_counts_and_targets() -> None:
     assert s["body_contacts"] == 1 and s["false_unreachable_reports"] == 1
     assert s["unreachable_reported"] == 1 and s["unreachable_reported_pct"] == 50.0
     assert s["timeouts"] == 2  # the contact run and the unreported unreachable one
+    assert s["min_body_clearance_m"] == -0.01 and s["floor_breaches"] == 3
     assert s["ratio_median"] == pytest.approx(1.045) and s["ratio_p90"] == pytest.approx(1.081)
     assert s["time_to_goal_median_s"] == pytest.approx(14.5)
     met = B.targets_met(s)
