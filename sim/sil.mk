@@ -14,12 +14,18 @@
 SIM_INC := -Isim/plant -Isim/sil
 SIM_OBJ_DIR := $(BUILD)/sim/obj
 SIM_SAN_OBJ_DIR := $(BUILD)/sim/obj-san
-SIM_CFLAGS := $(CSTD) $(CWARN) -O2 -g $(SIM_INC) $(CORE_INC)
-SIM_SAN_CFLAGS := $(CSTD) $(CWARN) -O1 -g $(SAN_FLAGS) $(SIM_INC) $(CORE_INC)
+# -u: every hosted program links the core's assertion hook from the sim
+# library (sim/sil/robot_assert_abort.c), which the core objects, later on the
+# link line, need (an archive member is pulled only for a symbol already asked
+# for); ignored when only compiling.
+SIM_ASSERT_HOOK := -Wl,-u,robot_assert_failed
+SIM_CFLAGS := $(CSTD) $(CWARN) -O2 -g $(SIM_INC) $(CORE_INC) $(SIM_ASSERT_HOOK)
+SIM_SAN_CFLAGS := $(CSTD) $(CWARN) -O1 -g $(SAN_FLAGS) $(SIM_INC) $(CORE_INC) $(SIM_ASSERT_HOOK)
 SIM_HDR := $(wildcard sim/plant/*.h sim/sil/*.h) $(CORE_HDR)
 
 # Plant, file readers and command-line helpers: need only hal.h's can_frame_t from the core.
-SIM_BASE_SRC := sim/plant/plant.c sim/sil/conf.c sim/sil/plant_file.c sim/sil/candump.c sim/sil/cli_args.c
+SIM_BASE_SRC := sim/plant/plant.c sim/sil/conf.c sim/sil/plant_file.c sim/sil/candump.c sim/sil/cli_args.c \
+                sim/sil/robot_assert_abort.c
 # The world: plant + robot_t of the real core.
 SIM_WORLD_SRC := sim/sil/sil_world.c sim/sil/sil_frames.c sim/sil/trace_csv.c
 SIM_BASE_OBJ := $(patsubst sim/%.c,$(SIM_OBJ_DIR)/%.o,$(SIM_BASE_SRC))

@@ -658,6 +658,25 @@ static void test_rejects_while_running_change_nothing(void **state)
     }
 }
 
+/* ------------------------------------------------------------ programming errors */
+
+static void test_null_robot_or_frame_is_an_assertion_not_bus_noise(void **state)
+{
+    (void)state;
+    can_frame_t f;
+    memset(&f, 0, sizeof f);
+    f.id = bus_id(0, SWIPENAV_CAN_HEARTBEAT_FRAME_ID);
+    f.dlc = 1;
+    expect_assert_failure(robot_on_can_frame(NULL, &f));
+    expect_assert_failure(robot_on_can_frame(&robot, NULL));
+    expect_assert_failure(robot_tick(NULL));
+    /* bus input is not an assertion: a 29-bit id is ignored */
+    snapshot_before();
+    f.id = 0x801u;
+    robot_on_can_frame(&robot, &f);
+    assert_ignored();
+}
+
 /* ------------------------------------------------------------ SetNavParams */
 
 static void send_nav_raw(const uint8_t *b)
@@ -906,6 +925,7 @@ int main(void)
         T(test_obstacle_remove_bad_index_and_empty_entry_rejected),
         T(test_command_not_1_to_3_is_unknown_command),
         T(test_command_follow_mode_5_is_out_of_range),
+        T(test_null_robot_or_frame_is_an_assertion_not_bus_noise),
         T(test_set_nav_params_rejects_change_nothing),
         T(test_set_nav_params_sets_only_selected_fields_and_replans),
         T(test_start_robust_and_auto_modes_report_them_in_status),

@@ -23,6 +23,7 @@
 #include <stddef.h>
 
 #include "fxmath.h"
+#include "robot_assert.h"
 
 static int64_t abs64(int64_t v)
 {
@@ -302,7 +303,9 @@ nav_state_t nav_step(nav_t *nav, const nav_input_t *in, follower_output_t *out)
         return NAV_PLANNING;
     }
 
+    ROBOT_ASSERT(nav->path.count > 0u && nav->path.count <= GUIDE_MAX_WAYPOINTS);
     switch_waypoints(nav, in->pos);
+    ROBOT_ASSERT(nav->wp_index < nav->path.count);
     {
         const fx_vec2_t target = nav->path.wp[nav->wp_index];
         const fx_t dir = direction(nav, in, target);

@@ -39,6 +39,7 @@
 
 #include "fxmath.h"
 #include "robot.h"
+#include "robot_assert.h"
 #include "robot_config.h"
 #include "robot_internal.h"
 
@@ -454,6 +455,7 @@ static void telemetry(robot_t *robot)
 void robot_tick(robot_t *robot)
 {
     uint32_t cr = 0, cl = 0;
+    ROBOT_ASSERT(robot != NULL);
     robot->time_ms++;
     robot->hal.encoder_read(robot->hal.ctx, &cr, &cl);
     odometry_update(&robot->odo, &robot->odo_params, cr, cl);
@@ -472,6 +474,7 @@ void robot_tick(robot_t *robot)
 
 void robot_set_can_health(robot_t *robot, const can_health_t *health)
 {
+    ROBOT_ASSERT(robot != NULL && health != NULL);
     if (health->error_passive_or_warning) {
         robot->faults |= ROBOT_FAULT_CAN_ERROR;
     }

@@ -21,6 +21,7 @@
 #include <string.h>
 
 #include "robot.h"
+#include "robot_assert.h"
 #include "robot_internal.h"
 #include "swipenav_can.h"
 
@@ -397,8 +398,10 @@ static const command_entry_t commands[] = {
 void robot_on_can_frame(robot_t *robot, const can_frame_t *frame)
 {
     size_t i;
-    if (robot == NULL || frame == NULL || frame->id > 0x7FFu) {
-        return;
+    /* a NULL robot or frame is the caller's bug, not bus noise */
+    ROBOT_ASSERT(robot != NULL && frame != NULL);
+    if (frame->id > 0x7FFu) {
+        return; /* not an 11-bit id: bus input, ignored */
     }
     if ((uint32_t)(frame->id >> NODE_SHIFT) != robot->cfg.node_id) {
         return; /* another node's frame */

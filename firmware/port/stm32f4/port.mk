@@ -148,7 +148,8 @@ $(BUILD)/tests/port_stm32f4-san/test_port_bxcan_driver: $(PORT_TEST_DIR)/test_po
 # line must equal the Thumb-2 image's (tests/python/port).
 $(PORT_NATIVE_SCEN): $(PORT_TEST_DIR)/scenario_native.c $(PORT_DIR)/src/scenario.c $(PORT_LOGIC_SRC) $(PORT_HDR) $(CORE_LIB)
 	@mkdir -p $(dir $@)
-	$(CC) $(NATIVE_CFLAGS) -I$(PORT_DIR)/include $< $(PORT_DIR)/src/scenario.c $(PORT_LOGIC_SRC) $(CORE_LIB) -o $@
+	$(CC) $(NATIVE_CFLAGS) -I$(PORT_DIR)/include $< $(PORT_DIR)/src/scenario.c $(PORT_LOGIC_SRC) \
+		sim/sil/robot_assert_abort.c $(CORE_LIB) -o $@
 
 port-native-scenario: $(PORT_NATIVE_SCEN)
 

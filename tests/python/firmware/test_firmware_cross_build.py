@@ -142,9 +142,16 @@ def test_firmware_float_token_check_can_fail(tmp_path: Path) -> None:
 def test_firmware_m0plus_image_with_gc_sections_has_no_float_code(tmp_path: Path) -> None:
     objs = [_compile("cortex-m0plus", s, tmp_path) for s in CORE_SRC]
     objs.append(_compile("cortex-m0plus", CODEC, tmp_path, ["-Wno-conversion", "-Wno-sign-conversion"]))
+    # every port provides the core's assertion hook (robot_assert.h); here the
+    # simplest one a port could have: stop
+    hook = tmp_path / "assert_hook.c"
+    hook.write_text('#include "robot_assert.h"\n'
+                    'void robot_assert_failed(const char *f, int l, const char *e)\n'
+                    '{ (void)f; (void)l; (void)e; for (;;) { } }\n')
+    objs.append(_compile("cortex-m0plus", hook, tmp_path))
     elf = tmp_path / "core_m0plus.elf"
     keep = ["robot_init", "robot_tick", "robot_on_can_frame", "robot_set_can_health", "robot_note_watchdog_reset",
-            "robot_set_pose", "robot_get_snapshot", "robot_config_default"]
+            "robot_set_pose", "robot_get_snapshot", "robot_config_default", "robot_background"]
     _run([_tool(GCC), "-mthumb", "-mcpu=cortex-m0plus", "-Os", "-nostartfiles", "--specs=nano.specs",
           "--specs=nosys.specs", "-Wl,--gc-sections", "-Wl,--entry=robot_tick",
           *[f"-Wl,--undefined={k}" for k in keep], *map(str, objs), "-o", str(elf)])

@@ -28,8 +28,8 @@
 #include "robot.h"
 #include "stm32f4_regs.h"
 
-uint32_t stack_high_water_bytes(void);
-void port_fatal(const char *what, uint32_t a, uint32_t b);
+#include "port.h"
+#include "robot_assert.h"
 
 static const board_pin_t pin_led_fault = BOARD_PIN_LED_FAULT;
 static const board_pin_t pin_led_alive = BOARD_PIN_LED_ALIVE;
@@ -62,6 +62,15 @@ static void board_early_init(void)
     gpio_output(&pin_led_fault, false);
     gpio_output(&pin_led_alive, false);
     gpio_output(&pin_codec_rst, false); /* audio codec held in reset (PC7 shares its MCLK) */
+}
+
+/* The core's assertions (robot_assert.h): a programming error, not bad
+ * input. The line number goes to the log; the file name is dropped to keep
+ * the strings out of flash. */
+void robot_assert_failed(const char *file, int line, const char *expr)
+{
+    (void)file;
+    port_fatal(expr, (uint32_t)line, 0u);
 }
 
 void port_fatal(const char *what, uint32_t a, uint32_t b)

@@ -9,6 +9,7 @@
  */
 #include <stdint.h>
 
+#include "port.h"
 #include "port_hw.h"
 #include "stm32f4_regs.h"
 
@@ -18,7 +19,6 @@ int main(void);
 void Reset_Handler(void);
 void Default_Handler(void);
 void HardFault_Handler(void);
-void port_fatal(const char *what, uint32_t a, uint32_t b);
 
 #define WEAK_ALIAS __attribute__((weak, alias("Default_Handler")))
 void NMI_Handler(void) WEAK_ALIAS;
@@ -116,7 +116,6 @@ __attribute__((noreturn)) void Reset_Handler(void)
     }
 }
 
-uint32_t stack_high_water_bytes(void);
 uint32_t stack_high_water_bytes(void)
 {
     const uint32_t *p = &_sstack;
