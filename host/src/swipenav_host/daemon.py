@@ -22,7 +22,7 @@ import numpy as np
 
 from . import __version__, config as config_mod
 from .canlink import CanLink
-from .capture import CameraSource, CameraUnavailable, VideoError, VideoFileSource
+from .capture import CameraSource, CameraUnavailable, VideoError, VideoFileSource, camera_mode_type, fourcc_type
 from .cli import (CAN_HELP, ArgParser, UsageError, add_can_arguments, bus_kwargs, nonneg_float,
                   positive_float, quiet_opencv, setup_logging)
 from .config import ConfigError, DaemonConfig
@@ -237,6 +237,8 @@ class Daemon:
     # --------------------------------------------------------------
     def run(self) -> RunResult:
         src = self.source
+        if hasattr(src, "idle"):  # while the camera is slow or gone the link is served: heartbeats go on
+            src.idle = self._service_link
         if self.link is not None:
             if self.steer == W_O:
                 self.link.set_w_o(self.policy.value)  # the robot starts from ours
@@ -295,6 +297,8 @@ class Daemon:
                     self.stop.wait(0.02)
             self._service_link()
         finally:
+            if hasattr(src, "close"):
+                src.close()
             for w in self._writers.values():
                 w.release()
             if self.link is not None:
@@ -317,8 +321,9 @@ DESCRIPTION = """\
 Detect light-pen swipes in front of a camera and steer the robot's repulsive
 weight w_o (paper eq. 10, Figure 4): a swipe to the right raises w_o, a swipe
 to the left lowers it. Each change goes to the robot as a SetWeights frame
-(set_w_o=1) over CAN; an operator Heartbeat is sent while frames arrive, and
-the robot's Status (the w_o it applied) and CommandReject frames are reported.
+(set_w_o=1) over CAN; an operator Heartbeat is sent all the while (also while
+the camera is unplugged: that is reported and it is reopened), and the
+robot's Status (the w_o it applied) and CommandReject frames are reported.
 
 In the robot's auto mode (Status follow_mode auto, or --steer target) the
 robot sets w_o itself and a swipe moves its clearance target instead (right:
@@ -343,8 +348,8 @@ robot_w_o (the w_o the robot reports in Status), reject (CommandReject), can
 in NavStatus, with the w_o in force). Logs go to stderr.
 
 Exit status: 0 at the end of a video or on SIGINT/SIGTERM; 1 when the camera
-cannot be opened within --camera-retries; 2 for a bad option, config value or
-video file (one line on stderr)."""
+cannot be opened within --camera-retries or does not deliver --camera-mode;
+2 for a bad option, config value or video file (one line on stderr)."""
 
 
 def build_parser() -> ArgParser:
@@ -398,6 +403,12 @@ def build_parser() -> ArgParser:
     ap.add_argument("--camera-backoff", type=positive_float, metavar="S",
                     help="first delay between camera reopen attempts, doubling up to capture.retry_max "
                          "(default capture.retry_initial)")
+    ap.add_argument("--camera-mode", type=camera_mode_type, metavar="WxH@FPS",
+                    help="ask the camera for this size and frame rate (e.g. 640x480@30) and require them: "
+                         "exit 1 with the mode it delivers if it opens in another (default: ask for "
+                         "capture.width/height/fps and take what comes)")
+    ap.add_argument("--camera-fourcc", type=fourcc_type, metavar="CODE",
+                    help="ask for this pixel format (YUYV, MJPG, ...; required with --camera-mode)")
     add_can_arguments(ap)
     ap.add_argument("--print-config", action="store_true",
                     help="print the effective configuration as TOML and exit")
@@ -496,9 +507,12 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., Any] | Non
             source: Any = VideoFileSource(args.video)
         else:
             c = cfg.capture
-            source = CameraSource(c.camera, width=c.width, height=c.height, fps=c.fps, retries=c.retries,
-                                  retry_initial=c.retry_initial, retry_max=c.retry_max, stop=stop.is_set,
-                                  sleep=lambda s: stop.wait(s))
+            mode = args.camera_mode
+            source = CameraSource(c.camera, width=mode.width if mode else c.width,
+                                  height=mode.height if mode else c.height, fps=mode.fps if mode else c.fps,
+                                  fourcc=args.camera_fourcc or "", require_mode=mode is not None,
+                                  retries=c.retries, retry_initial=c.retry_initial, retry_max=c.retry_max,
+                                  stop=stop.is_set, sleep=lambda s: stop.wait(s))
         for p in (args.record, args.record_overlay):
             if p and not Path(p).parent.is_dir():
                 raise UsageError(f"--record {p}: no such directory {Path(p).parent} (expected a writable .avi path)")

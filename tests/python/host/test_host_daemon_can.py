@@ -264,11 +264,11 @@ class FakeCapture:
         return True
 
 
-def test_camera_unplugged_mid_run_stops_heartbeats_then_recovers(channel, fake_robot, dbc):
+def test_camera_unplugged_mid_run_keeps_heartbeating_then_recovers(channel, fake_robot, dbc):
     """The camera delivers frames, is unplugged for about 1 s (reopen fails
-    with backoff), comes back: while it is gone no heartbeat goes out, the
-    robot times out and falls back to its default w_o, and once frames flow
-    again the daemon's w_o is sent again."""
+    with backoff), comes back: the loss and the return are reported, the
+    heartbeat goes on at its rate all the while (the camera is read in its own
+    thread), so the robot keeps the operator's w_o and never times out."""
     robot = fake_robot(default_w_o=1.0)
     sc = synth.scripted_scene(["right", "right"], gap=0.5, lead=0.3, tail=0.3)
     r = synth.Renderer(sc)
@@ -308,14 +308,15 @@ def test_camera_unplugged_mid_run_stops_heartbeats_then_recovers(channel, fake_r
     res = d.run()
     time.sleep(0.3)
     assert res.w_o == 1.4
-    assert outages and any("unplugged" in o for o in outages)
+    assert any("lost" in o for o in outages) and any("back" in o for o in outages), outages
     assert state["opens"] >= 4  # retried with backoff
     hb_id = dbc.get_message_by_name("Heartbeat").frame_id
     times = np.array([t for t, m in robot.received if m.arbitration_id == hb_id])
-    assert np.diff(times).max() > 0.9  # silence while the camera was gone
-    assert robot.heartbeat_lost  # the robot fell back on its timeout...
-    w = [v for _, v in robot.weight_log]
-    assert w[-1] == 1.4 and w.count(1.4) >= 2  # ...and got the daemon's w_o again after
+    down = state["down_since"]
+    assert down is not None and times.min() < down and times.max() > down + 1.0
+    assert np.diff(times).max() < 0.3  # 10 Hz through the outage, well inside the robot's 0.5 s timeout
+    assert not robot.heartbeat_lost
+    assert [v for _, v in robot.weight_log][-1] == 1.4
 
 
 def test_link_receives_only_its_nodes_status_and_reject(channel):
