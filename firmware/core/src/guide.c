@@ -162,9 +162,19 @@ static uint32_t sat_add_u32(uint32_t a, uint32_t b)
 
 static bool any_blocks(guide_work_t *w, unsigned u, unsigned v)
 {
+    /* the segment's bounding box (coordinates within 2^25, sizes within
+     * 2^26: int32): an octagon whose box |x| < a - e, |y| < b - e it misses
+     * cannot block it, so the exact test runs only for the others */
+    const int32_t x0 = w->x[u] < w->x[v] ? w->x[u] : w->x[v], x1 = w->x[u] < w->x[v] ? w->x[v] : w->x[u];
+    const int32_t y0 = w->y[u] < w->y[v] ? w->y[u] : w->y[v], y1 = w->y[u] < w->y[v] ? w->y[v] : w->y[u];
     for (unsigned j = 0; j < w->n_oct; j++) {
+        const guide_oct_t *o = &w->oct[j];
+        const int32_t ka = o->a - GUIDE_PLAN_EPS, kb = o->b - GUIDE_PLAN_EPS;
         w->edge_tests++;
-        if (guide_segment_blocked(&w->oct[j], w->x[u], w->y[u], w->x[v], w->y[v])) {
+        if (x1 <= o->cx - ka || x0 >= o->cx + ka || y1 <= o->cy - kb || y0 >= o->cy + kb) {
+            continue;
+        }
+        if (guide_segment_blocked(o, w->x[u], w->y[u], w->x[v], w->y[v])) {
             return true;
         }
     }
@@ -280,15 +290,30 @@ static int astar_step(guide_work_t *w)
         }
         dx = (int64_t)w->x[v] - w->x[u];
         dy = (int64_t)w->y[v] - w->y[u];
+        /* isqrt(dx^2 + dy^2) >= max(|dx|, |dy|): when even that bound gives
+         * no shorter way to v, skip the tangency tests and the root */
+        if ((uint64_t)w->g[u] + (uint64_t)max64(abs64(dx), abs64(dy)) >= w->g[v]) {
+            continue;
+        }
         if ((u >= 2u && !tangent_at(w, u, dx, dy)) || (v >= 2u && !tangent_at(w, v, -dx, -dy))) {
             continue;
         }
-        ng = sat_add_u32(w->g[u], length_units(dx, dy));
-        if (ng < w->g[v] && !any_blocks(w, u, v)) {
-            w->g[v] = ng;
-            w->parent[v] = (uint16_t)u;
-            w->flags[v] |= F_OPEN;
+        if ((uint64_t)w->g[u] + (uint64_t)(abs64(dx) + abs64(dy)) < w->g[v]) {
+            /* isqrt <= |dx| + |dy|: the way through u is shorter for sure,
+             * so the blocking test goes first and the root only if free */
+            if (any_blocks(w, u, v)) {
+                continue;
+            }
+            ng = sat_add_u32(w->g[u], length_units(dx, dy));
+        } else {
+            ng = sat_add_u32(w->g[u], length_units(dx, dy));
+            if (ng >= w->g[v] || any_blocks(w, u, v)) {
+                continue;
+            }
         }
+        w->g[v] = ng;
+        w->parent[v] = (uint16_t)u;
+        w->flags[v] |= F_OPEN;
     }
     return 0;
 }
