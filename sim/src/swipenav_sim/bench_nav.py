@@ -117,15 +117,15 @@ def run_jobs(jobs: Sequence[Job], exe: Path, plant: Path, workers: int, trace_ev
     """All jobs through `swipenav-sil --batch`, in workers * 4 interleaved
     chunks (so both cores stay busy to the end). BenchError names every
     scene that failed."""
+    for p in (str(path) for j in jobs for path in (j.conf, j.frames, j.trace)):
+        if any(ch.isspace() for ch in p):
+            raise BenchError(f"work directory path has blanks, which --batch lists cannot carry: {p}")
     n_chunks = max(1, min(len(jobs), workers * 4))
     lists = []
     for c in range(n_chunks):
         lf = work / f"batch_{c:02d}.list"
         lf.write_text("".join(f"{j.conf} {j.frames} {j.trace}\n" for j in jobs[c::n_chunks]), encoding="utf-8")
         lists.append(lf)
-    for p in (str(j.conf) for j in jobs):
-        if any(ch.isspace() for ch in p):
-            raise BenchError(f"work directory path has blanks, which --batch lists cannot carry: {p}")
     with ThreadPoolExecutor(max_workers=workers) as pool:
         results = list(pool.map(lambda lf: _run_chunk(exe, plant, lf, trace_every), lists))
     errors = [line for rc, err in results if rc != 0 for line in err.strip().splitlines()]

@@ -153,3 +153,10 @@ def test_console_entry_point_has_help() -> None:
     proc = subprocess.run([str(exe), "--help"], capture_output=True, text=True, check=False)
     assert proc.returncode == 0 and "--seed" in proc.stdout and "--count" in proc.stdout
     assert "success >= 98 %" in proc.stdout
+
+
+def test_a_work_directory_with_blanks_is_refused_before_any_run(tmp_path: Path, sil_binary: Path) -> None:
+    jobs = B.prepare_jobs([SC.generate_scene(5, "cup", 0)], ["paper"], tmp_path / "a b", 5.0)
+    with pytest.raises(B.BenchError, match="has blanks"):
+        B.run_jobs(jobs, sil_binary, DEFAULT_PLANT_FILE, workers=1, trace_every=10, work=tmp_path)
+    assert not list(tmp_path.glob("batch_*.list")) and not jobs[0].trace.exists()
