@@ -41,6 +41,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -461,8 +462,10 @@ def run_bench(args: argparse.Namespace, modes: Sequence[str]) -> dict[str, Any]:
     t0 = time.perf_counter()
     scenes = build_suite(args.seed, args.count, args.workers)
     wall["generate"] = time.perf_counter() - t0
-    log.info("suite: %d scenes (%d reachable) in %.1f s", len(scenes), sum(s.reachable for s in scenes),
-             wall["generate"])
+    redrawn = Counter(why for s in scenes for why in s.rejected)
+    log.info("suite: %d scenes (%d reachable) in %.1f s; draws rejected: %s", len(scenes),
+             sum(s.reachable for s in scenes), wall["generate"],
+             ", ".join(f"{n} {why}" for why, n in redrawn.most_common()) or "none")
     t = time.perf_counter()
     jobs = prepare_jobs(scenes, modes, work, args.duration)
     wall["compile"] = time.perf_counter() - t
@@ -492,7 +495,7 @@ def run_bench(args: argparse.Namespace, modes: Sequence[str]) -> dict[str, Any]:
         "trace_every": args.trace_every, "workers": args.workers, "body_radius_m": R_B,
         "targets": {**TARGETS, "modes": list(TARGET_MODES)},
         "met": {m: targets_met(summary[m]) for m in modes},
-        "summary": summary, "families": families, "wall_s": wall,
+        "summary": summary, "families": families, "wall_s": wall, "rejected_draws": dict(redrawn),
         "runs": runs, "scenes": [s.as_dict() for s in scenes],
     }
     (out / "nav_results.json").write_text(json.dumps(doc, indent=1) + "\n")

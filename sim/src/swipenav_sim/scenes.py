@@ -85,6 +85,7 @@ class Scene:
     shortest_path: tuple[tuple[float, float], ...] = ()
     attempts: int = 1
     note: str = ""
+    rejected: tuple[str, ...] = ()  # why the earlier draws were redrawn
 
     def scenario_doc(self, mode: str, duration_s: float) -> dict[str, Any]:
         """The scene as a scenario document (scenario.py's format)."""
@@ -117,7 +118,7 @@ class Scene:
             "obstacles": [[o.shape, o.x, o.y, o.half_x, o.half_y] for o in self.obstacles],
             "reachable": self.reachable, "shortest_m": self.shortest_m,
             "shortest_path": [list(p) for p in self.shortest_path],
-            "attempts": self.attempts, "note": self.note,
+            "attempts": self.attempts, "note": self.note, "rejected": list(self.rejected),
         }
 
     @staticmethod
@@ -128,7 +129,7 @@ class Scene:
             obstacles=tuple(Obstacle(o[0], o[1], o[2], o[3], o[4]) for o in d["obstacles"]),
             reachable=bool(d["reachable"]), shortest_m=d["shortest_m"],
             shortest_path=tuple(tuple(p) for p in d["shortest_path"]),  # type: ignore[misc]
-            attempts=int(d["attempts"]), note=d.get("note", ""),
+            attempts=int(d["attempts"]), note=d.get("note", ""), rejected=tuple(d.get("rejected", ())),
         )
 
 
@@ -508,15 +509,19 @@ def generate_scene(seed: int, family: str, index: int) -> Scene:
     draw, _ = FAMILIES[family]
     fam_no = list(FAMILIES).index(family)
     rng = np.random.default_rng([seed, fam_no, index])
+    rejected: list[str] = []
     for attempt in range(1, MAX_ATTEMPTS + 1):
         draft = draw(rng)
         v = label(draft)
-        if v.keep:
+        if not v.keep:
+            rejected.append(v.why)
+        else:
             sp = v.shortest
             return Scene(name=f"{family}_{index:03d}", family=family, index=index, start=draft.start,
                          goal=draft.goal, obstacles=tuple(draft.obstacles), reachable=draft.expect_reachable,
                          shortest_m=None if sp is None else sp.length_m,
-                         shortest_path=() if sp is None else sp.waypoints, attempts=attempt, note=draft.note)
+                         shortest_path=() if sp is None else sp.waypoints, attempts=attempt, note=draft.note,
+                         rejected=tuple(rejected))
     raise GeneratorError(f"family {family} scene {index}: no unambiguous scene in {MAX_ATTEMPTS} draws")
 
 

@@ -210,3 +210,11 @@ def test_outer_polygons_contain_the_true_shape_and_inner_ones_lie_inside_it() ->
     ob, infl = SC._capped(near, 0.28, 0.1, 4)
     assert 0.0 < infl < 0.1
     assert not inflated(ob, infl, 4, outer=True).contains(shapely.Point(0.0, 0.0))
+
+
+def test_redrawn_scenes_say_why(small_suite: list[SC.Scene]) -> None:
+    for s in small_suite:
+        assert s.attempts == len(s.rejected) + 1 and all(s.rejected)
+    # seed 1, clutter_medium scene 2: its first draw's shortest route used a gap the floor forbids
+    s = SC.generate_scene(1, "clutter_medium", 2)
+    assert s.rejected == ("the shortest route needs a gap the floor forbids",) and s.attempts == 2
