@@ -9,6 +9,10 @@ Status (follow_mode auto) and its target from NavStatus (0.10 m), and each
 swipe moves the target by 0.05 m (0.15, 0.20, 0.15) with a SetNavParams frame
 that sets only clearance_target.
 
+The set-up goes through `robotctl` (nav --w-o-bounds, a nav the firmware
+must reject, status), so its SetNavParams, reject names and Status/NavStatus
+summaries are checked against the real firmware too.
+
 One run (module fixture), claims: every target the daemon sends shows in the
 robot's NavStatus, in order; the daemon sends no w_o once the robot is in
 auto, and the robot's Status w_o stays within the bounds set over CAN (and
@@ -61,6 +65,15 @@ class AutoRun:
     stats: dict[str, Any]
     stderr: str
     initial_target: float
+    robotctl: dict[str, tuple[int, list[dict[str, Any]], str]]
+
+
+def robotctl(*args: str) -> tuple[int, list[dict[str, Any]], str]:
+    """(exit status, JSON lines, stderr) of robotctl for NODE on IFACE."""
+    p = subprocess.run([tool("robotctl"), "--interface", "socketcan", "--channel", IFACE, "--node", str(NODE),
+                        "--json", "--wait", "0.5", *args], stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                       timeout=120)
+    return p.returncode, [json.loads(ln) for ln in p.stdout.splitlines() if ln.startswith("{")], p.stderr
 
 
 def _read_json_lines(stream: Any, out: list[dict[str, Any]], started: threading.Event) -> None:
@@ -104,9 +117,10 @@ def auto_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
         initial_target = float(got_nav["clearance_target"])
         rec.send(NODE, "SetGoal", goal_x=GOAL[0], goal_y=GOAL[1])
         rec.send(NODE, "ObstacleSet", **BOX)
-        rec.send(NODE, "SetNavParams", body_radius=0.05, clearance_margin=0.0, clearance_target=0.0,
-                 w_o_min=W_O_BOUNDS[0], w_o_max=W_O_BOUNDS[1], set_body_radius=0, set_clearance_margin=0,
-                 set_clearance_target=0, set_w_o_bounds=1)
+        ctl = {"bounds": robotctl("nav", "--w-o-bounds", *(f"{b:g}" for b in W_O_BOUNDS)),
+               # margin 0.3 above the robot's target 0.1: robotctl cannot see it, the firmware rejects it
+               "reject": robotctl("nav", "--margin", "0.3"),
+               "status": robotctl("status")}
         rec.wait_for("the robot reporting its obstacle",
                      lambda: (rec.latest(NODE, "Status") or {}).get("obstacle_count") == 1)
         mark("auto: robot set up")
@@ -146,7 +160,7 @@ def auto_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
         daemon.wait(30)
         reader.join(5)
         stats = robot.stop()
-        yield AutoRun(events, rec, t_start, stats, robot.stderr(), initial_target)
+        yield AutoRun(events, rec, t_start, stats, robot.stderr(), initial_target, ctl)
     finally:
         if daemon is not None and daemon.poll() is None:
             daemon.kill()
@@ -155,6 +169,25 @@ def auto_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
             errf.close()
         factory.cleanup()
         rec.close()
+
+
+def test_e2e_robotctl_nav_and_status_against_the_firmware(auto_run: AutoRun) -> None:
+    rc, out, err = auto_run.robotctl["bounds"]
+    assert rc == 0, err
+    sent = [e for e in out if e["event"] == "sent"]
+    assert sent and sent[0]["message"] == "SetNavParams" and sent[0]["signals"]["set_w_o_bounds"] == 1
+    assert [e for e in out if e["event"] == "navstatus"], out  # the reply: NavStatus after nav
+    rc, out, err = auto_run.robotctl["reject"]
+    assert rc == 1, (out, err)
+    (rej,) = [e for e in out if e["event"] == "reject"]
+    assert (rej["message"], rej["reason"], rej["signal_name"]) == ("SetNavParams", "out_of_range",
+                                                                  "clearance_target"), rej
+    rc, out, err = auto_run.robotctl["status"]
+    assert rc == 0, err
+    by = {e["event"]: e["signals"] for e in out}
+    assert by["status"]["state"] == "idle" and by["status"]["unreachable_reason"] == "none"
+    assert by["navstatus"]["clearance_target"] == pytest.approx(auto_run.initial_target, abs=5e-4)
+    assert by["navstatus"]["body_radius"] == pytest.approx(robot_config_number("ROBOT_CFG_BODY_RADIUS_M"), abs=5e-4)
 
 
 def _walk(values: list[float], wanted: list[float], what: str) -> None:
@@ -207,7 +240,7 @@ def test_e2e_auto_w_o_is_the_robots_and_stays_within_its_bounds(auto_run: AutoRu
     # the daemon sent no w_o once the robot was in auto (the start-up one went before)
     assert [s for t, s in auto_run.rec.decoded(NODE, "SetWeights") if t >= auto_run.t_start] == []
     assert not [e for e in auto_run.events if e.get("event") == "w_o"]
-    assert not [s for _, s in auto_run.rec.decoded(NODE, "CommandReject")]
+    assert not auto_run.rec.decoded(NODE, "CommandReject", since=auto_run.t_start)  # none of the daemon's
 
 
 def test_e2e_auto_reaches_the_goal_and_keeps_the_clearance_margin(auto_run: AutoRun) -> None:
