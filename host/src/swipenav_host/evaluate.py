@@ -134,3 +134,32 @@ def time_pipeline(frames: list[np.ndarray], cfg: DaemonConfig | None = None, rep
         dt = time.perf_counter() - t0
         best = max(best, len(frames) / dt)
     return best
+
+
+def score_condition(condition: str, seeds: Iterable[int], width: int = 640, height: int = 480,
+                    duration: float = 8.0, cfg: DaemonConfig | None = None) -> Score:
+    """Precision/recall/latency over condition_scene clips (in memory), one per seed."""
+    from .synth import condition_scene
+
+    total = Score()
+    for seed in seeds:
+        total.add(score_scene(condition_scene(condition, seed, width, height, duration), cfg))
+    return total
+
+
+def score_handheld(seeds: Iterable[int], conditions: Iterable[str], width: int = 320, height: int = 240,
+                   duration: float = 20.0, cfg: DaemonConfig | None = None) -> tuple[Score, float, dict[str, int]]:
+    """False swipes on swipe-free handheld_scene clips, one per (seed,
+    condition) pair: (score, seconds of video, false swipes per condition)."""
+    from .synth import handheld_scene
+
+    total = Score()
+    seconds = 0.0
+    per: dict[str, int] = {}
+    for seed, cond in zip(seeds, conditions):
+        sc = handheld_scene(seed, width, height, duration, cond)
+        s = score_scene(sc, cfg)
+        total.add(s)
+        seconds += sc.duration
+        per[cond or "plain"] = per.get(cond or "plain", 0) + len(s.false)
+    return total, seconds, per

@@ -6,8 +6,19 @@ lights (static lamps, blinking LEDs, a slowly drifting reflection), a
 person-sized shape walking across, and the lit pen: a white over-exposed core
 with a coloured halo, motion-blurred along its path over the exposure time,
 switched on and off, sometimes flickering off for a frame or two mid-stroke.
-The pen follows a script of actions (off, hold, swipe, move); every swipe is a
-ground-truth event with its first and last frame.
+The pen follows a script of actions (off, hold, swipe, move, fidget); every
+swipe is a ground-truth event with its first and last frame.
+
+Harder light (issue 9, CONDITIONS): a saturating window or big lamp in view,
+a phone screen (a bright rectangle moving about), a reflection of the pen (a
+dimmer blob mirroring it, across a horizontal or a vertical axis), 15/30/60
+fps, strong motion blur (the shutter open the whole frame), rolling-shutter
+skew (rows read out one after the other), the pen partly or wholly hidden by
+the hand for some frames, diagonal and very slow strokes, auto-exposure
+pumping (the whole picture, pen included, brightening and darkening), and a
+noisy low-light sensor (dark scene, strong noise, hot pixels). The no-swipe
+kind "handheld" is what an operator does with the pen while not commanding:
+holds it still, points, fidgets (twirls, jitters), wanders slowly, returns.
 
 Everything is drawn from a seeded numpy Generator, so a (kind, seed, size)
 names one exact clip.
@@ -45,7 +56,9 @@ class Action:
 
     kind: "off" (pen dark), "hold" (still at (x0, y0), with hand tremor),
     "move" (from (x0, y0) to (x1, y1), smoothstep speed profile, not a
-    swipe), "swipe" (like move, and a ground-truth swipe).
+    swipe), "swipe" (like move, and a ground-truth swipe), "fidget" (about
+    (x0, y0): a twirl on a circle of radius amp, or with style "jitter" an
+    irregular shake of amplitude amp, at freq Hz).
     Positions are in pixels. flicker: frame indexes in which the pen is off.
     """
 
@@ -57,6 +70,9 @@ class Action:
     x1: float = 0.0
     y1: float = 0.0
     flicker: tuple[int, ...] = ()
+    amp: float = 0.0
+    freq: float = 0.0
+    style: str = ""
 
 
 @dataclass(frozen=True)
@@ -90,6 +106,40 @@ class Person:
 
 
 @dataclass
+class Phone:
+    """A lit phone screen held in a hand: a bright rectangle wandering
+    through waypoints (t, x, y) (linear in between, with tremor)."""
+
+    w: float
+    h: float
+    colour: tuple[int, int, int]
+    path: list[tuple[float, float, float]]
+    angle: float = 0.0  # degrees
+
+    def position(self, t: float) -> tuple[float, float]:
+        p = self.path
+        if t <= p[0][0]:
+            return p[0][1], p[0][2]
+        for (ta, xa, ya), (tb, xb, yb) in zip(p, p[1:]):
+            if t < tb:
+                u = _smoothstep((t - ta) / (tb - ta))
+                return xa + (xb - xa) * u, ya + (yb - ya) * u
+        return p[-1][1], p[-1][2]
+
+
+@dataclass
+class Reflection:
+    """A mirror image of the pen: axis "h" mirrors y about `at` (a glossy
+    table: it moves with the pen), "v" mirrors x (a glass door at the side:
+    it moves against the pen). gain and size relative to the pen's."""
+
+    axis: str
+    at: float
+    gain: float = 0.35
+    size: float = 0.8
+
+
+@dataclass
 class Scene:
     width: int = 640
     height: int = 480
@@ -108,6 +158,18 @@ class Scene:
     people: list[Person] = field(default_factory=list)
     actions: list[Action] = field(default_factory=list)
     kind: str = "custom"
+    # harder light (defaults: none of it)
+    windows: list[tuple[int, int, int, int]] = field(default_factory=list)  # saturated x0, y0, x1, y1
+    phones: list[Phone] = field(default_factory=list)
+    reflection: Reflection | None = None
+    rolling_shutter: float = 0.0  # row read-out time, fraction of the frame period (0: global shutter)
+    #: frame -> (fraction of the pen hidden by the hand 0..1, direction the hand comes from, radians)
+    occlusion: dict[int, tuple[float, float]] = field(default_factory=dict)
+    ae_pumping: float = 0.0  # amplitude of the auto-exposure oscillation (whole image, pen included)
+    ae_period: float = 1.5  # seconds
+    background_scale: float = 1.0  # < 1: a dark (low-light) scene
+    hot_pixels: int = 0  # stuck-bright sensor pixels
+    condition: str = ""
 
     @property
     def frame_count(self) -> int:
@@ -176,6 +238,13 @@ class Renderer:
         self._pen_colour = np.array(PEN_COLOURS[scene.pen_colour], np.float32)
         self._light_cache: dict[int, tuple[np.ndarray, int, int]] = {}
         self._bg_cache: dict[float, np.ndarray] = {}
+        # harder light: drawn from a second stream, so the clips above stay the same
+        extra = np.random.default_rng([scene.seed, 9])
+        if scene.background_scale != 1.0:
+            self._bg = cv2.convertScaleAbs(self._bg, alpha=scene.background_scale)
+        self._ae_phase = float(extra.uniform(0, 2 * math.pi))
+        self._hot = (extra.integers(0, h, scene.hot_pixels), extra.integers(0, w, scene.hot_pixels))
+        self._window_layer = _window_layer(w, h, scene.windows) if scene.windows else None
 
     # --------------------------------------------------------------
     def gain(self, t: float) -> float:
@@ -187,6 +256,15 @@ class Renderer:
             g_prev, g, t_last = g, gk, tk
         return g_prev + (g - g_prev) * _smoothstep((t - t_last) / 0.2)
 
+    def exposure(self, t: float) -> float:
+        """Auto-exposure gain of the whole picture (pen and lights too) at t."""
+        sc = self.scene
+        if sc.ae_pumping <= 0:
+            return 1.0
+        ph = 2 * math.pi * t / sc.ae_period + self._ae_phase
+        # a hunting AE loop: a main swing with an overshoot harmonic
+        return max(0.3, 1.0 + sc.ae_pumping * (0.8 * math.sin(ph) + 0.2 * math.sin(2.3 * ph + 1.0)))
+
     def pen_position(self, t: float, frame: int) -> tuple[float, float] | None:
         """Pen centre at time t, None when the pen is off."""
         for a in self.scene.actions:
@@ -196,6 +274,12 @@ class Renderer:
                 if a.kind == "hold":
                     tx, ty = self._tremor[min(frame, len(self._tremor) - 1)]
                     return a.x0 + tx, a.y0 + ty
+                if a.kind == "fidget":
+                    w = 2 * math.pi * a.freq * (t - a.t0)
+                    if a.style == "jitter":  # irregular: incommensurate sines
+                        return (a.x0 + a.amp * (0.6 * math.sin(w) + 0.4 * math.sin(2.71 * w + 1.3)),
+                                a.y0 + a.amp * (0.6 * math.sin(1.37 * w + 0.4) + 0.4 * math.sin(3.1 * w)))
+                    return a.x0 + a.amp * math.cos(w), a.y0 + a.amp * math.sin(w)
                 u = _smoothstep((t - a.t0) / (a.t1 - a.t0))
                 return a.x0 + (a.x1 - a.x0) * u, a.y0 + (a.y1 - a.y0) * u
         return None
@@ -203,33 +287,58 @@ class Renderer:
     def frame(self, i: int) -> np.ndarray:
         sc = self.scene
         t = i / sc.fps
-        g = round(self.gain(t), 2)
+        ae = self.exposure(t)
+        g = round(self.gain(t) * ae, 2)
         img = self._background_at(g).copy()
         for p in sc.people:
             _draw_person(img, p, t, sc.width, g)
         pos, neg = self._noise[self._noise_pick[i]]
         cv2.add(img, pos, dst=img)
         cv2.subtract(img, neg, dst=img)
+        if sc.hot_pixels:
+            img[self._hot] = 255
         for k, L in enumerate(sc.lights):
             if L.blink_period > 0 and ((t + L.phase) % L.blink_period) >= L.blink_period / 2:
                 continue
-            if L.vx == 0 and L.vy == 0:  # a fixed light: drawn once
+            if L.vx == 0 and L.vy == 0 and ae == 1.0:  # a fixed light: drawn once
                 if k not in self._light_cache:
                     self._light_cache[k] = _glow_patch([(L.x, L.y)], L.radius, np.array(L.colour, np.float32), 2.5)
                 _composite(img, *self._light_cache[k])
             else:
                 x, y = L.x + L.vx * t, L.y + L.vy * t
-                _add_glow(img, [(x, y)], L.radius, np.array(L.colour, np.float32), 2.5)
-        # pen: motion blur over the exposure time ending at t
+                _add_glow(img, [(x, y)], L.radius, np.array(L.colour, np.float32) * ae, 2.5 * ae)
+        for ph in sc.phones:
+            _draw_phone(img, ph, t, ae)
+        # pen: motion blur over the exposure time ending at t; with a rolling
+        # shutter the pen's rows are read (and so seen) later, and skewed
         te = sc.exposure_time / sc.fps
+        now = self.pen_position(t, i)
+        delay = 0.0
+        if sc.rolling_shutter > 0 and now is not None:
+            delay = sc.rolling_shutter / sc.fps * min(max(now[1] / sc.height, 0.0), 1.0)
+            now = self.pen_position(t + delay, i)
         pts = []
         for k in range(5):
-            tk = t - te * (1.0 - k / 4.0)
+            tk = t + delay - te * (1.0 - k / 4.0)
             p = self.pen_position(tk, i)
             if p is not None:
                 pts.append(p)
-        if self.pen_position(t, i) is not None and pts:
-            _add_glow(img, pts, sc.pen_radius, self._pen_colour, sc.pen_gain, sc.pen_halo)
+        if now is not None and pts:
+            shear = 0.0
+            if sc.rolling_shutter > 0 and len(pts) >= 2:
+                # x shift per row: the pen moves on while the rows are read
+                vx = (pts[-1][0] - pts[0][0]) / max(te * (len(pts) - 1) / 4.0, 1e-6)
+                shear = vx * sc.rolling_shutter / (sc.fps * sc.height)
+            patch = _glow_patch(pts, sc.pen_radius, self._pen_colour * ae, sc.pen_gain * ae, sc.pen_halo, shear)
+            _composite(img, *patch)
+            R = sc.reflection
+            if R is not None:
+                mpts = [(2 * R.at - x, y) if R.axis == "v" else (x, 2 * R.at - y) for x, y in pts]
+                _add_glow(img, mpts, sc.pen_radius * R.size, self._pen_colour * (ae * R.gain),
+                          sc.pen_gain * R.gain * ae, sc.pen_halo)
+            occ = sc.occlusion.get(i)
+            if occ is not None:
+                _draw_hand(img, pts[-1], sc.pen_radius, occ[0], occ[1], g)
         return img
 
     def _background_at(self, g: float) -> np.ndarray:
@@ -239,7 +348,11 @@ class Renderer:
         if bg is None:
             lut = np.clip(np.arange(256, dtype=np.float32) * g + 0.5, 0, 255).astype(np.uint8)
             bg = cv2.LUT(self._bg, lut)
-            if len(self._bg_cache) >= 6:
+            if self._window_layer is not None:
+                # a window far brighter than the room: saturated at any exposure,
+                # its glare scaled with the gain
+                cv2.max(bg, cv2.convertScaleAbs(self._window_layer, alpha=g), dst=bg)
+            if len(self._bg_cache) >= 24:
                 self._bg_cache.pop(next(iter(self._bg_cache)))
             self._bg_cache[g] = bg
         return bg
@@ -282,8 +395,45 @@ def _draw_person(img: np.ndarray, p: Person, t: float, width: int, gain: float =
     cv2.line(img, (int(x), int(cy - 0.15 * hgt)), (int(ax), int(cy + 0.1 * hgt)), col, max(2, int(0.04 * hgt)))
 
 
+def _window_layer(w: int, h: int, windows: list[tuple[int, int, int, int]]) -> np.ndarray:
+    """Saturated window panes with a glare that spreads into the room."""
+    layer = np.zeros((h, w), np.float32)
+    for x0, y0, x1, y1 in windows:
+        cv2.rectangle(layer, (x0, y0), (x1, y1), 1.0, -1)
+        # mullions: the frame's dark bars
+        cv2.line(layer, ((x0 + x1) // 2, y0), ((x0 + x1) // 2, y1), 0.45, max(2, w // 160))
+        cv2.line(layer, (x0, (y0 + y1) // 2), (x1, (y0 + y1) // 2), 0.45, max(2, w // 160))
+    glare = cv2.GaussianBlur(layer, (0, 0), w / 60.0)
+    # radiance in units of sensor saturation: the panes 4x over it
+    out = np.maximum(layer * 4.0, glare)
+    return cv2.merge([out * k for k in (255.0, 247.0, 237.0)])
+
+
+def _draw_phone(img: np.ndarray, ph: Phone, t: float, ae: float) -> None:
+    x, y = ph.position(t)
+    box = cv2.boxPoints(((x, y), (ph.w, ph.h), ph.angle))
+    col = tuple(min(255.0, c * ae) for c in ph.colour)
+    # dark bezel, then the lit screen
+    cv2.fillConvexPoly(img, np.round(cv2.boxPoints(((x, y), (ph.w * 1.15, ph.h * 1.12), ph.angle))).astype(np.int32),
+                       (25, 25, 25), lineType=cv2.LINE_AA)
+    cv2.fillConvexPoly(img, np.round(box).astype(np.int32), col, lineType=cv2.LINE_AA)
+
+
+def _draw_hand(img: np.ndarray, at: tuple[float, float], radius: float, fraction: float, angle: float,
+               gain: float) -> None:
+    """A hand (a large skin-coloured ellipse) in front of the pen, covering
+    about `fraction` of its glow, coming from direction `angle`."""
+    reach = 2.5 * radius  # the halo's extent
+    rh = max(7.0 * radius, 0.06 * img.shape[1])
+    d = rh + reach * (1.0 - 2.0 * fraction)
+    cx, cy = at[0] + d * math.cos(angle), at[1] + d * math.sin(angle)
+    col = tuple(min(255, int(c * gain)) for c in (95, 120, 165))
+    cv2.ellipse(img, (int(round(cx)), int(round(cy))), (int(rh), int(rh * 0.8)), math.degrees(angle), 0, 360, col, -1,
+                lineType=cv2.LINE_AA)
+
+
 def _glow_patch(pts: list[tuple[float, float]], radius: float, colour: np.ndarray,
-                gain: float, halo_gain: float = 1.1) -> tuple[np.ndarray, int, int]:
+                gain: float, halo_gain: float = 1.1, shear: float = 0.0) -> tuple[np.ndarray, int, int]:
     """An over-exposed light (white core, coloured halo) swept along pts, as
     a uint8 patch and the image position of its top-left corner."""
     halo = 2.5 * radius
@@ -308,7 +458,16 @@ def _glow_patch(pts: list[tuple[float, float]], radius: float, colour: np.ndarra
     core = cv2.GaussianBlur(core, (0, 0), max(radius * 0.15, 0.5))
     # white core (radiance gain x saturation) plus coloured halo
     patch = core[:, :, None] * (gain * 255.0) + glow[:, :, None] * (halo_gain * colour[None, None, :])
-    return np.clip(patch, 0, 255).astype(np.uint8), x0, y0
+    patch = np.clip(patch, 0, 255).astype(np.uint8)
+    if shear:
+        # rolling-shutter skew: each row shifted in x by shear * (row - centre row)
+        ph, pw = patch.shape[:2]
+        yc = float(np.mean(ys)) - y0
+        pad = int(math.ceil(abs(shear) * ph / 2)) + 1
+        m = np.float32([[1, shear, pad - shear * yc], [0, 1, 0]])
+        patch = cv2.warpAffine(patch, m, (pw + 2 * pad, ph), flags=cv2.INTER_LINEAR)
+        x0 -= pad
+    return patch, x0, y0
 
 
 def _composite(img: np.ndarray, patch: np.ndarray, x0: int, y0: int) -> None:
@@ -328,9 +487,14 @@ def _add_glow(img: np.ndarray, pts: list[tuple[float, float]], radius: float, co
 
 # ------------------------------------------------------------------ scripts
 def swipe_scene(seed: int, width: int = 640, height: int = 480, fps: float = 30.0,
-                duration: float = 5.0, **overrides) -> Scene:
+                duration: float = 5.0, *, speed_range: tuple[float, float] = (0.8, 3.0),
+                angle_range: tuple[float, float] | None = None, y_band: tuple[float, float] = (0.2, 0.8),
+                **overrides) -> Scene:
     """A clip with random swipes (both directions, various speeds, endings,
-    pen sizes and colours) amid random clutter."""
+    pen sizes and colours) amid random clutter. speed_range: mean speed of a
+    stroke in frame widths/s; angle_range: degrees off horizontal (diagonal
+    strokes; default: within about 7 degrees); y_band: rows the strokes use,
+    fractions of the height."""
     rng = np.random.default_rng(seed)
     W, H = float(width), float(height)
     res = width / 640.0
@@ -347,7 +511,7 @@ def swipe_scene(seed: int, width: int = 640, height: int = 480, fps: float = 30.
     while misses < 8:
         direction = 1 if rng.random() < 0.5 else -1
         dist = float(rng.uniform(0.3, 0.6)) * W
-        speed = float(rng.uniform(0.8, 3.0)) * W  # mean, pixels per second
+        speed = float(rng.uniform(*speed_range)) * W  # mean, pixels per second
         dur = max(dist / speed, 0.15)  # a human swipe lasts at least ~0.15 s
         hold = float(rng.uniform(0.1, 0.5))
         ending = str(rng.choice(["off", "hold", "out", "return"], p=[0.35, 0.3, 0.15, 0.2]))
@@ -363,8 +527,19 @@ def swipe_scene(seed: int, width: int = 640, height: int = 480, fps: float = 30.
             if direction < 0:
                 x0 = W - x0
             x1 = x0 + direction * dist
-        y0 = float(rng.uniform(0.2, 0.8)) * H
+        y0 = float(rng.uniform(*y_band)) * H
         y1 = y0 + float(rng.uniform(-0.12, 0.12)) * dist
+        if angle_range is not None:
+            # diagonal: dy from the angle, y0 where the whole stroke stays in the band
+            dy = math.tan(math.radians(float(rng.uniform(*angle_range)))) * min(dist, W)
+            lo, hi = y_band[0] * H, y_band[1] * H
+            dy = min(dy, 0.95 * (hi - lo))
+            if rng.random() < 0.5:
+                y0 = float(rng.uniform(lo, hi - dy))
+                y1 = y0 + dy
+            else:
+                y0 = float(rng.uniform(lo + dy, hi))
+                y1 = y0 - dy
         ret_dur = dist / (float(rng.uniform(0.1, 0.18)) * W) if ending == "return" else 0.0
         need = hold + dur + after + ret_dur + 0.45
         if t + need > duration:
@@ -393,7 +568,108 @@ def swipe_scene(seed: int, width: int = 640, height: int = 480, fps: float = 30.
     return sc
 
 
+#: the harder-light conditions of condition_scene (issue 9)
+CONDITIONS = ("window", "phone", "reflection", "fps15", "fps30", "fps60", "blur", "rolling_shutter",
+              "occlusion", "diagonal", "slow", "ae_pumping", "low_light")
+
+
+def condition_scene(condition: str, seed: int, width: int = 640, height: int = 480,
+                    duration: float = 8.0) -> Scene:
+    """A random swipe clip (swipe_scene, with its clutter) under one of the
+    CONDITIONS."""
+    if condition not in CONDITIONS:
+        raise ValueError(f"condition must be one of {CONDITIONS}, got {condition!r}")
+    fps = {"fps15": 15.0, "fps60": 60.0}.get(condition, 30.0)
+    kw: dict = {}
+    if condition == "diagonal":
+        kw["angle_range"] = (15.0, 30.0)
+    elif condition == "slow":
+        kw["speed_range"] = (0.5, 0.8)
+    elif condition == "window":
+        kw["y_band"] = (0.45, 0.85)  # below the window: nothing sees a pen over saturated panes
+    elif condition == "reflection":
+        kw["y_band"] = (0.2, 0.55)
+    elif condition == "blur":
+        kw["angle_range"] = (0.0, 30.0)  # long streaks in every stroke direction
+    sc = swipe_scene(seed, width, height, fps, duration, **kw)
+    apply_condition(sc, condition, np.random.default_rng([seed, 17]))
+    return sc
+
+
+def apply_condition(sc: Scene, condition: str, rng: np.random.Generator) -> None:
+    """Add a harder-light condition to a scene (strokes already scripted)."""
+    W, H = float(sc.width), float(sc.height)
+    res = sc.width / 640.0
+    sc.condition = condition
+    if condition == "window":
+        # one or two saturated panes in the top of the view, often a big lamp beside them
+        x = float(rng.uniform(0.0, 0.4)) * W
+        for _ in range(int(rng.integers(1, 3))):
+            w = float(rng.uniform(0.15, 0.35)) * W
+            sc.windows.append((int(x), int(rng.uniform(-0.1, 0.02) * H), int(x + w), int(rng.uniform(0.15, 0.25) * H)))
+            x += w + float(rng.uniform(0.05, 0.2)) * W
+        if rng.random() < 0.7:
+            sc.lights.append(Light(float(rng.uniform(0.05, 0.95)) * W, float(rng.uniform(0.1, 0.28)) * H,
+                                   float(rng.uniform(18, 40)) * res, (235, 245, 255)))
+    elif condition == "phone":
+        for _ in range(int(rng.integers(1, 3))):
+            pw = float(rng.uniform(0.035, 0.06)) * W
+            t, x, y = 0.0, float(rng.uniform(0.1, 0.9)) * W, float(rng.uniform(0.2, 0.9)) * H
+            path = [(t, x, y)]
+            while t < sc.duration:
+                t += float(rng.uniform(0.3, 2.0))  # held, then moved slowly (< 0.25 W/s)
+                path.append((t, x, y))
+                dist = float(rng.uniform(0.02, 0.2)) * W
+                ang = float(rng.uniform(0, 2 * math.pi))
+                nx = min(max(x + dist * math.cos(ang), 0.05 * W), 0.95 * W)
+                ny = min(max(y + dist * math.sin(ang), 0.1 * H), 0.95 * H)
+                dur = max(math.hypot(nx - x, ny - y) / (float(rng.uniform(0.05, 0.25)) * W), 0.2)
+                t += dur
+                x, y = nx, ny
+                path.append((t, x, y))
+            col = tuple(int(v) for v in rng.integers(215, 256, 3))
+            sc.phones.append(Phone(pw, pw * float(rng.uniform(1.8, 2.1)), col, path, float(rng.uniform(-25, 25))))
+    elif condition == "reflection":
+        if rng.random() < 0.5:  # a glossy table below the pen: the image moves with it
+            sc.reflection = Reflection("h", float(rng.uniform(0.6, 0.72)) * H, float(rng.uniform(0.25, 0.45)),
+                                       float(rng.uniform(0.6, 0.9)))
+        else:  # glass at the side: the image moves against the pen
+            at = float(rng.uniform(0.6, 0.85)) if rng.random() < 0.5 else float(rng.uniform(0.15, 0.4))
+            sc.reflection = Reflection("v", at * W, float(rng.uniform(0.25, 0.45)), float(rng.uniform(0.6, 0.9)))
+    elif condition == "blur":
+        sc.exposure_time = 1.0  # the shutter open the whole frame period
+        sc.defocus = max(sc.defocus, float(rng.uniform(0.0, 2.0)) * res)
+    elif condition == "rolling_shutter":
+        sc.rolling_shutter = float(rng.uniform(0.6, 1.0))
+    elif condition == "occlusion":
+        fps = sc.fps
+        for a in sc.actions:
+            if a.kind not in ("swipe", "hold") or rng.random() > (0.8 if a.kind == "swipe" else 0.3):
+                continue
+            f0, f1 = int(math.ceil(a.t0 * fps)), int(math.ceil(a.t1 * fps)) - 1
+            if f1 - f0 < 3:
+                continue
+            full = rng.random() < 0.4
+            n = int(rng.integers(1, 4)) if full else int(rng.integers(2, 7))
+            start = int(rng.integers(f0 + 1, max(f0 + 2, f1 - n + 1)))
+            ang = float(rng.uniform(0.2, math.pi - 0.2))  # the hand holds the pen from below
+            for f in range(start, min(start + n, f1 + 1)):
+                sc.occlusion[f] = (float(rng.uniform(0.9, 1.0)) if full else float(rng.uniform(0.3, 0.7)), ang)
+    elif condition == "ae_pumping":
+        sc.ae_pumping = float(rng.uniform(0.25, 0.5))
+        sc.ae_period = float(rng.uniform(0.6, 2.5))
+        sc.exposure_changes = True
+    elif condition == "low_light":
+        sc.background_scale = float(rng.uniform(0.2, 0.4))
+        sc.noise_sigma = float(rng.uniform(8.0, 16.0))
+        sc.hot_pixels = int(rng.integers(100, 600) * res * res)
+        sc.pen_gain = float(rng.uniform(1.5, 3.0))
+    # fps15, fps30, fps60, diagonal, slow: drawn by swipe_scene
+
+
 NO_SWIPE_KINDS = ("people", "lights", "still", "vertical")
+#: what an operator does with the pen in hand while not commanding
+HANDHELD = "handheld"
 
 
 def no_swipe_scene(kind: str, seed: int, width: int = 640, height: int = 480, fps: float = 30.0,
@@ -455,6 +731,122 @@ def no_swipe_scene(kind: str, seed: int, width: int = 640, height: int = 480, fp
             rest = float(rng.uniform(0.2, 0.8))
             sc.actions.append(Action("off" if rng.random() < 0.5 else "hold", t, t + rest, xd, yb))
             t += rest
+    return sc
+
+
+#: conditions that also apply to swipe-free video (diagonal and slow are strokes)
+HANDHELD_CONDITIONS = ("", "window", "phone", "reflection", "fps15", "fps60", "blur", "rolling_shutter",
+                       "occlusion", "ae_pumping", "low_light")
+
+
+def handheld_scene(seed: int, width: int = 640, height: int = 480, duration: float = 20.0,
+                   condition: str = "") -> Scene:
+    """Swipe-free video of an operator with the lit pen in hand, not
+    commanding: holds it still, points (a quick short move, or a steep raise
+    and back, then a hold), fidgets (twirls it, jitters), wanders slowly
+    about, moves away and returns, switches it off and on elsewhere; amid the
+    usual clutter, optionally under one of HANDHELD_CONDITIONS.
+
+    Limits that keep it swipe-free by the swipe definition (>= 0.15 frame
+    widths at >= 0.45 widths/s, <= 35 degrees off horizontal): quick moves
+    span at most 0.12 W, slow ones average at most 0.25 W/s (peak 0.375),
+    steep ones are 60-90 degrees off horizontal; a hold (the pen still)
+    separates one quick move from the next."""
+    if condition not in HANDHELD_CONDITIONS:
+        raise ValueError(f"condition must be one of {HANDHELD_CONDITIONS}, got {condition!r}")
+    rng = np.random.default_rng(seed)
+    fps = {"fps15": 15.0, "fps60": 60.0}.get(condition, 30.0)
+    W, H = float(width), float(height)
+    res = width / 640.0
+    sc = Scene(width=width, height=height, fps=fps, duration=duration, seed=seed, kind=HANDHELD)
+    sc.pen_radius = float(rng.uniform(3.0, 9.0)) * res
+    sc.pen_colour = str(rng.choice(list(PEN_COLOURS)))
+    sc.noise_sigma = float(rng.uniform(1.0, 6.0))
+    sc.defocus = float(rng.choice([0.0, 0.0, 1.0, 2.0])) * res
+    sc.exposure_changes = bool(rng.random() < 0.5)
+    _clutter(sc, rng, people=rng.random() < 0.4, lights=int(rng.integers(0, 3)))
+    ylo, yhi = (0.45, 0.9) if condition == "window" else (0.1, 0.9)
+    if condition == "reflection":
+        ylo, yhi = 0.15, 0.55
+
+    def clamp(x: float, y: float) -> tuple[float, float]:
+        return min(max(x, 0.05 * W), 0.95 * W), min(max(y, ylo * H), yhi * H)
+
+    x, y = clamp(float(rng.uniform(0.2, 0.8)) * W, float(rng.uniform(ylo, yhi)) * H)
+    t = 0.0
+    acts = sc.actions
+
+    def hold(d: float) -> None:
+        nonlocal t
+        acts.append(Action("hold", t, t + d, x, y))
+        t += d
+
+    def move(nx: float, ny: float, d: float) -> None:
+        nonlocal t, x, y
+        nx, ny = clamp(nx, ny)
+        acts.append(Action("move", t, t + d, x, y, nx, ny))
+        t += d
+        x, y = nx, ny
+
+    def slow_move(dist: float, ang: float) -> None:
+        nx, ny = clamp(x + dist * math.cos(ang), y + dist * math.sin(ang))
+        move(nx, ny, max(math.hypot(nx - x, ny - y) / (float(rng.uniform(0.05, 0.25)) * W), 0.2))
+
+    while t < duration:
+        what = str(rng.choice(["hold", "point", "fidget", "wander", "return", "off"],
+                              p=[0.2, 0.2, 0.2, 0.2, 0.1, 0.1]))
+        if what == "hold":
+            hold(float(rng.uniform(0.8, 4.0)))
+        elif what == "point":
+            if rng.random() < 0.6:  # a quick short jab at something
+                ang = float(rng.uniform(0, 2 * math.pi))
+                dist = float(rng.uniform(0.03, 0.12)) * W
+                move(x + dist * math.cos(ang), y + dist * math.sin(ang), float(rng.uniform(0.08, 0.3)))
+                hold(float(rng.uniform(0.5, 2.0)))
+            else:  # raise the arm steeply, hold, lower it
+                ang = math.radians(float(rng.uniform(60, 90))) * float(rng.choice([-1, 1]))
+                side = float(rng.choice([-1, 1]))
+                dist = float(rng.uniform(0.15, 0.4)) * H
+                x0, y0 = x, y
+                move(x + side * dist * abs(math.cos(ang)), y + dist * math.sin(ang), float(rng.uniform(0.2, 0.5)))
+                hold(float(rng.uniform(0.4, 1.5)))
+                move(x0, y0, float(rng.uniform(0.25, 0.6)))
+                hold(float(rng.uniform(0.3, 1.0)))
+        elif what == "fidget":
+            d = float(rng.uniform(1.0, 3.0))
+            style = "jitter" if rng.random() < 0.5 else "twirl"
+            amp = float(rng.uniform(0.01, 0.05 if style == "twirl" else 0.04)) * W
+            freq = float(rng.uniform(1.5, 4.0) if style == "twirl" else rng.uniform(2.0, 6.0))
+            acts.append(Action("fidget", t, t + d, x, y, amp=amp, freq=freq, style=style))
+            t += d
+            hold(float(rng.uniform(0.2, 0.6)))
+        elif what == "wander":
+            for _ in range(int(rng.integers(1, 4))):
+                slow_move(float(rng.uniform(0.05, 0.35)) * W, float(rng.uniform(0, 2 * math.pi)))
+                if rng.random() < 0.5:
+                    hold(float(rng.uniform(0.2, 1.0)))
+        elif what == "return":
+            x0, y0 = x, y
+            if rng.random() < 0.5:  # away slowly, back slowly
+                slow_move(float(rng.uniform(0.05, 0.3)) * W, float(rng.uniform(0, 2 * math.pi)))
+                hold(float(rng.uniform(0.3, 1.0)))
+                move(x0, y0, max(math.hypot(x0 - x, y0 - y) / (float(rng.uniform(0.05, 0.25)) * W), 0.2))
+            else:  # a flick out and straight back
+                ang = float(rng.uniform(0, 2 * math.pi))
+                dist = float(rng.uniform(0.03, 0.1)) * W
+                move(x + dist * math.cos(ang), y + dist * math.sin(ang), float(rng.uniform(0.08, 0.2)))
+                move(x0, y0, float(rng.uniform(0.1, 0.25)))
+            hold(float(rng.uniform(0.3, 1.0)))
+        else:  # switched off, and on again elsewhere
+            d = float(rng.uniform(0.2, 1.5))
+            acts.append(Action("off", t, t + d))
+            t += d
+            x, y = clamp(float(rng.uniform(0.1, 0.9)) * W, float(rng.uniform(ylo, yhi)) * H)
+            hold(float(rng.uniform(0.5, 1.5)))
+    acts.append(Action("off", t, duration + 1.0))
+    if condition and condition not in ("fps15", "fps60"):
+        apply_condition(sc, condition, np.random.default_rng([seed, 17]))
+    sc.condition = condition
     return sc
 
 
@@ -527,7 +919,7 @@ def write_video(scene: Scene, path: str | Path, fourcc: str = FOURCC) -> Path:
 def truth_json(scene: Scene) -> dict:
     return {
         "width": scene.width, "height": scene.height, "fps": scene.fps,
-        "frames": scene.frame_count, "kind": scene.kind, "seed": scene.seed,
+        "frames": scene.frame_count, "kind": scene.kind, "seed": scene.seed, "condition": scene.condition,
         "swipes": [asdict(s) for s in scene.truth()],
     }
 
@@ -544,8 +936,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--swipes", metavar="LIST",
                     help="comma-separated swipes in order, e.g. right,right,left: a plain scripted clip; "
                          "without it a random clip of --kind is drawn from --seed")
-    ap.add_argument("--kind", default="swipes", choices=("swipes",) + NO_SWIPE_KINDS,
-                    help="random clip kind: swipes (default) or a no-swipe kind")
+    ap.add_argument("--kind", default="swipes", choices=("swipes",) + NO_SWIPE_KINDS + (HANDHELD,),
+                    help="random clip kind: swipes (default), a no-swipe kind, or handheld (the operator "
+                         "holding, pointing, fidgeting, wandering with the pen; no swipe)")
+    ap.add_argument("--condition", default="", choices=("",) + CONDITIONS, metavar="NAME",
+                    help="harder light for --kind swipes or handheld: " + ", ".join(CONDITIONS))
     ap.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     ap.add_argument("--width", type=int, default=640, help="frame width in pixels (default 640)")
     ap.add_argument("--height", type=int, default=480, help="frame height in pixels (default 480)")
@@ -568,8 +963,15 @@ def main(argv: list[str] | None = None) -> int:
                 raise UsageError(f"--swipes {args.swipes!r}: expected a comma-separated list of right/left")
             scene = scripted_scene(dirs, args.width, args.height, args.fps, args.seed, args.swipe_time, args.gap,
                                    max(args.lead, 0.0))
+        elif args.kind == "swipes" and args.condition:
+            scene = condition_scene(args.condition, args.seed, args.width, args.height, args.duration)
         elif args.kind == "swipes":
             scene = swipe_scene(args.seed, args.width, args.height, args.fps, args.duration)
+        elif args.kind == HANDHELD:
+            if args.condition not in HANDHELD_CONDITIONS:
+                raise UsageError(f"--condition {args.condition}: expected one of "
+                                 f"{', '.join(c for c in HANDHELD_CONDITIONS if c)} with --kind handheld")
+            scene = handheld_scene(args.seed, args.width, args.height, args.duration, args.condition)
         else:
             scene = no_swipe_scene(args.kind, args.seed, args.width, args.height, args.fps, args.duration)
         try:
