@@ -57,7 +57,8 @@ class DetectorConfig:
     #: in fractions of the frame width (a motion-blurred streak is larger).
     min_diameter: float = 0.006
     max_diameter: float = 0.15
-    #: Minimum ratio of blob pixels to bounding-box pixels (rejects rings,
+    #: Minimum ratio of blob pixels to bounding-box pixels (the box upright,
+    #: or rotated for a diagonal motion streak; rejects rings,
     #: edges and other shapes that a light pen does not make).
     min_fill: float = 0.2
     #: At most this many blobs (largest first) go to the tracker per frame.
@@ -81,9 +82,11 @@ class SwipeConfig:
     #: Below this speed (frame widths per second) the pen is still: a stroke
     #: that emitted a swipe ends, and the next one starts from here.
     still_speed: float = 0.15
-    #: A track survives a dropout this long (seconds, a flickering pen);
-    #: longer, and the pen is off or out of view: the stroke ends.
-    max_gap: float = 0.12
+    #: A track survives a dropout this long (seconds, a flickering pen, a
+    #: hand hiding it for 3 frames at 30 fps; at least 2.5 frame periods of
+    #: a slower camera); longer, and the pen is off or out of view: the
+    #: stroke ends.
+    max_gap: float = 0.15
     #: Association gate: a blob continues a track when it lies within
     #: gate_base (fraction of frame width) + gate_speed * |v| * dt of the
     #: position predicted from the track's velocity.

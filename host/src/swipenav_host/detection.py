@@ -122,7 +122,12 @@ class PenDetector:
                 continue
             fill = area / box
             if fill < cfg.min_fill:
-                continue
+                # a diagonal motion streak fills little of its upright box:
+                # measure it against its rotated bounding rectangle
+                (_, _), (rw, rh), _ = cv2.minAreaRect(c)
+                fill = area / max(rw * rh, 1.0)
+                if fill < cfg.min_fill:
+                    continue
             cx = x + m["m10"] / area
             cy = y + m["m01"] / area
             # centre of working pixel (i + 0.5) maps to full-res s*(i + 0.5) - 0.5

@@ -89,12 +89,16 @@ class SwipeClassifier:
         self._next_id = 1
         self._last_emit_t = -math.inf
         self.ended_tracks = 0
+        self._last_t: float | None = None
+        self.frame_period = 0.0  # seconds, smoothed over the frames seen
 
     # ------------------------------------------------------------------
     def reset(self) -> None:
         """Forget every track (a new video, or the camera came back)."""
         self.tracks.clear()
         self._last_emit_t = -math.inf
+        self._last_t = None
+        self.frame_period = 0.0
 
     def pen(self) -> Track | None:
         """The track most likely to be the pen: moving, long-lived, fresh."""
@@ -114,9 +118,16 @@ class SwipeClassifier:
         cfg = self.cfg
         W = self.width
         self._frame = frame
-        # tracks unseen for longer than max_gap: pen off or out of view,
-        # the stroke ends (a latched track is released with it)
-        alive = [tr for tr in self.tracks if t - tr.last_t <= cfg.max_gap + 1e-9]
+        if self._last_t is not None and t > self._last_t:
+            dt = t - self._last_t
+            # the camera's frame period (a slow camera needs a longer dropout bridge)
+            self.frame_period = dt if self.frame_period == 0 else 0.9 * self.frame_period + 0.1 * min(dt, 0.5)
+        self._last_t = t
+        # tracks unseen for longer than max_gap (at least one dropped frame
+        # at any frame rate): pen off or out of view, the stroke ends (a
+        # latched track is released with it)
+        max_gap = max(cfg.max_gap, 2.5 * self.frame_period)
+        alive = [tr for tr in self.tracks if t - tr.last_t <= max_gap + 1e-9]
         self.ended_tracks += len(self.tracks) - len(alive)
         self.tracks = alive
 
@@ -125,8 +136,11 @@ class SwipeClassifier:
         for ti, tr in enumerate(self.tracks):
             px, py = tr.predict(t)
             dt = t - tr.last_t
-            gate = cfg.gate_base * W + cfg.gate_speed * math.hypot(tr.vx, tr.vy) * dt
-            if tr.hits < 3:
+            # gate_base is the slack of one 30 fps frame: it grows with the
+            # time since the track was seen (a slower camera, a dropout)
+            gate = cfg.gate_base * W * max(1.0, dt * 30.0) + cfg.gate_speed * math.hypot(tr.vx, tr.vy) * dt
+            if tr.hits < 3 or len(tr.history) == 2:
+                # new, or just set off from a stop: its speed is not known yet
                 gate += cfg.gate_young * W
             for ci, c in enumerate(candidates):
                 d = math.hypot(c.x - px, c.y - py)
@@ -136,21 +150,40 @@ class SwipeClassifier:
         used_t: set[int] = set()
         used_c: set[int] = set()
         updated: list[Track] = []
-        for _, ti, ci in pairs:
-            if ti in used_t or ci in used_c:
+        still_owner: set[int] = set()  # blobs that went to a track of a still light
+        seen_t: set[int] = set()
+        for d, ti, ci in pairs:
+            if ti in used_t:
+                continue
+            first = ti not in seen_t  # pairs are sorted: this is the track's nearest blob
+            seen_t.add(ti)
+            if ci in used_c:
+                tr = self.tracks[ti]
+                if (first and ci in still_owner and tr.last_frame == frame - 1
+                        and math.hypot(tr.vx, tr.vy) >= cfg.still_speed * W):
+                    # a moving pen merged with a still light: share the blob
+                    # rather than jump to a worse one (back onto another light)
+                    used_t.add(ti)
+                    self._observe(tr, frame, t, candidates[ci])
+                    updated.append(tr)
                 continue
             used_t.add(ti)
             used_c.add(ci)
             tr = self.tracks[ti]
+            if len(tr.history) <= 1 and tr.hits >= 3 and candidates[ci].area > 1.3 * tr.area:
+                still_owner.add(ci)  # and grown: something merged with it
             self._observe(tr, frame, t, candidates[ci])
             updated.append(tr)
         # a moving track, seen in the previous frame, whose blob merged with
         # another one right where it was predicted (the pen passing over a
         # lamp) shares that blob for this frame instead of stalling
+        # (or farther, within its gate, when the blob went to the track of a
+        # still light: the pen merging with a lamp as it passes)
         for d, ti, ci in pairs:
             tr = self.tracks[ti]
-            if (ti in used_t or d > cfg.gate_base * W or tr.last_frame != frame - 1
-                    or math.hypot(tr.vx, tr.vy) < cfg.still_speed * W):
+            if ti in used_t or tr.last_frame != frame - 1 or math.hypot(tr.vx, tr.vy) < cfg.still_speed * W:
+                continue
+            if d > cfg.gate_base * W and ci not in still_owner:
                 continue
             used_t.add(ti)
             self._observe(tr, frame, t, candidates[ci])
@@ -173,10 +206,19 @@ class SwipeClassifier:
             self.tracks.append(tr)
 
         events: list[SwipeEvent] = []
-        for tr in updated:
-            ev = self._classify(tr, frame, t)
-            if ev is not None:
-                events.append(ev)
+        found = [(tr, q) for tr in updated if (q := self._qualify(tr, t)) is not None]
+        for tr, (dx, dur, speed) in found:
+            if tr.latched:
+                continue  # a mirror image of a stronger swipe in this frame
+            rival = self._mirror_of(tr, dx, t, updated)
+            if rival is not None and rival.area > tr.area:
+                # the same stroke seen mirrored (a reflection in glass beside
+                # the pen): the brighter, larger blob is the pen
+                tr.latched = 1 if dx > 0 else -1
+                continue
+            if rival is not None:
+                rival.latched = -1 if dx > 0 else 1
+            events.append(self._emit(tr, frame, t, dx, dur, speed))
         return events
 
     # ------------------------------------------------------------------
@@ -190,7 +232,8 @@ class SwipeClassifier:
         tr.history.append((frame, t, c.x, c.y))
         tr.last_t, tr.last_frame = t, frame
         tr.hits += 1
-        tr.area = c.area
+        # smoothed: a blob shared in a merge must not make two tracks equal
+        tr.area = 0.7 * tr.area + 0.3 * c.area
         speed = math.hypot(tr.vx, tr.vy) / self.width
         reversed_ = tr.latched != 0 and tr.vx * tr.latched < 0 and abs(tr.vx) / self.width >= cfg.still_speed
         if speed < cfg.still_speed or reversed_:
@@ -204,14 +247,48 @@ class SwipeClassifier:
         while len(tr.history) > 1 and t - tr.history[0][1] > cfg.max_duration:
             tr.history.popleft()
 
-    def _classify(self, tr: Track, frame: int, t: float) -> SwipeEvent | None:
+    def _mirror_of(self, tr: Track, dx: float, t: float, updated: list[Track]) -> Track | None:
+        """Another track seen in this frame making the opposite stroke at the
+        same time (relaxed thresholds: a reflection is dimmer and may be
+        partly lost), or None."""
+        best = None
+        for o in updated:
+            if o is tr:
+                continue
+            if o.latched:
+                # already judged the weaker image of this stroke, or emitted
+                # its own: a rival while it keeps moving against tr
+                if o.latched * dx >= 0 or o.vx * dx >= 0 or abs(o.vx) < self.cfg.min_speed * 0.6 * self.width:
+                    continue
+            else:
+                q = self._qualify(o, t, relax=0.6)
+                if q is None or q[0] * dx >= 0:
+                    continue
+            if best is None or o.area > best.area:
+                best = o
+        return best
+
+    def _emit(self, tr: Track, frame: int, t: float, dx: float, dur: float, speed: float) -> SwipeEvent:
+        cfg = self.cfg
+        _, _, xn, yn = tr.history[-1]
+        direction = RIGHT if dx > 0 else LEFT
+        tr.latched = 1 if dx > 0 else -1
+        suppressed = t - self._last_emit_t < cfg.refractory
+        if not suppressed:
+            self._last_emit_t = t
+        return SwipeEvent(direction, frame, t, xn, yn, dx, dur, speed, tr.id, suppressed)
+
+    def _qualify(self, tr: Track, t: float, relax: float = 1.0) -> tuple[float, float, float] | None:
+        """The newest stretch of the track that makes a swipe: (dx pixels,
+        seconds, widths/s), or None. relax < 1 scales the displacement and
+        speed thresholds down (for the mirror test)."""
         cfg = self.cfg
         if tr.latched or len(tr.history) < cfg.min_frames:
             return None
         W = self.width
         hist = tr.history
         _, _, xn, yn = hist[-1]
-        min_dx = cfg.min_displacement * W
+        min_dx = cfg.min_displacement * W * relax
         n = len(hist)
         # scan the stretch start backwards from the newest detection, keeping
         # the x range of the stretch (one-directional check)
@@ -235,15 +312,7 @@ class SwipeClassifier:
             if abs(yn - yi) > cfg.max_slope * adx:
                 continue
             speed = adx / dur / W
-            if speed >= cfg.min_speed:
+            if speed >= cfg.min_speed * relax:
                 best = (dx, dur, speed)
                 break
-        if best is None:
-            return None
-        dx, dur, speed = best
-        direction = RIGHT if dx > 0 else LEFT
-        tr.latched = 1 if dx > 0 else -1
-        suppressed = t - self._last_emit_t < cfg.refractory
-        if not suppressed:
-            self._last_emit_t = t
-        return SwipeEvent(direction, frame, t, xn, yn, dx, dur, speed, tr.id, suppressed)
+        return best
