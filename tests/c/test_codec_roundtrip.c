@@ -75,6 +75,7 @@ typedef struct {
 #define F_VELOCITY(X) X(v) X(omega) X(wheel_r) X(wheel_l)
 #define F_COMMAND_REJECT(X) X(rejected_id) X(reason) X(signal) X(length)
 #define F_BUS_HEALTH(X) X(tx_error_count) X(rx_error_count) X(bus_off_count) X(rx_dropped)
+#define F_FIRMWARE_INFO(X) X(dbc_hash) X(version_major) X(version_minor) X(version_patch) X(build_id)
 #define F_NAV_STATUS(X) X(nav_state) X(floor_active) X(waypoint_index) X(waypoint_count) X(clearance) \
     X(clearance_target) X(body_radius) X(escapes) X(plans)
 
@@ -91,6 +92,7 @@ DEFINE_RT(velocity, F_VELOCITY)
 DEFINE_RT(command_reject, F_COMMAND_REJECT)
 DEFINE_RT(bus_health, F_BUS_HEALTH)
 DEFINE_RT(nav_status, F_NAV_STATUS)
+DEFINE_RT(firmware_info, F_FIRMWARE_INFO)
 
 /* protocol/swipenav.dbc, signal by signal (SG_ name : start|len@1+/-) */
 static const msg_t msgs[] = {
@@ -134,6 +136,10 @@ static const msg_t msgs[] = {
         { "waypoint_count", 10, 6, 0 }, { "clearance", 16, 16, 0 }, { "clearance_target", 32, 11, 0 },
         { "body_radius", 43, 10, 0 }, { "escapes", 53, 6, 0 }, { "plans", 59, 5, 0 } },
       rt_nav_status, re_nav_status },
+    { "FirmwareInfo", 22, 8, 5,
+      { { "dbc_hash", 0, 32, 0 }, { "version_major", 32, 4, 0 }, { "version_minor", 36, 6, 0 },
+        { "version_patch", 42, 6, 0 }, { "build_id", 48, 16, 0 } },
+      rt_firmware_info, re_firmware_info },
 };
 #define NMSG (sizeof msgs / sizeof msgs[0])
 
@@ -180,14 +186,16 @@ static void test_frame_ids_and_lengths_match_dbc(void **state)
                              SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID,
                              SWIPENAV_CAN_STATUS_FRAME_ID, SWIPENAV_CAN_POSE_FRAME_ID,
                              SWIPENAV_CAN_VELOCITY_FRAME_ID, SWIPENAV_CAN_COMMAND_REJECT_FRAME_ID,
-                             SWIPENAV_CAN_BUS_HEALTH_FRAME_ID, SWIPENAV_CAN_NAV_STATUS_FRAME_ID };
+                             SWIPENAV_CAN_BUS_HEALTH_FRAME_ID, SWIPENAV_CAN_NAV_STATUS_FRAME_ID,
+                             SWIPENAV_CAN_FIRMWARE_INFO_FRAME_ID };
     const uint8_t lens[] = { SWIPENAV_CAN_SET_WEIGHTS_LENGTH, SWIPENAV_CAN_SET_GOAL_LENGTH,
                              SWIPENAV_CAN_OBSTACLE_SET_LENGTH, SWIPENAV_CAN_OBSTACLE_REMOVE_LENGTH,
                              SWIPENAV_CAN_COMMAND_LENGTH, SWIPENAV_CAN_HEARTBEAT_LENGTH,
                              SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH,
                              SWIPENAV_CAN_STATUS_LENGTH, SWIPENAV_CAN_POSE_LENGTH,
                              SWIPENAV_CAN_VELOCITY_LENGTH, SWIPENAV_CAN_COMMAND_REJECT_LENGTH,
-                             SWIPENAV_CAN_BUS_HEALTH_LENGTH, SWIPENAV_CAN_NAV_STATUS_LENGTH };
+                             SWIPENAV_CAN_BUS_HEALTH_LENGTH, SWIPENAV_CAN_NAV_STATUS_LENGTH,
+                             SWIPENAV_CAN_FIRMWARE_INFO_LENGTH };
     for (size_t i = 0; i < NMSG; i++) {
         assert_int_equal(ids[i], msgs[i].frame_id);
         assert_int_equal(lens[i], msgs[i].length);

@@ -18,6 +18,8 @@
 #include "robot_config.h"
 #include "robot_test_hal.h"
 #include "swipenav_can.h"
+#include "swipenav_dbc_hash.h"
+#include "version.h"
 
 #define FX_I(n) ((fx_t)((n) * 65536))
 #define SIGNAL_NONE 255
@@ -387,16 +389,67 @@ static void test_obstacle_remove_bad_index_and_empty_entry_rejected(void **state
 
 /* ------------------------------------------------------------ Command */
 
-static void test_command_not_1_to_3_is_unknown_command(void **state)
+static void test_command_not_1_to_4_is_unknown_command(void **state)
 {
     (void)state;
-    const uint8_t bad[] = { 0, 4, 5, 128, 255 };
+    const uint8_t bad[] = { 0, 5, 6, 128, 255 };
     send_goal(1000, 0); /* so that nothing but the command value is wrong */
     for (size_t i = 0; i < sizeof bad; i++) {
         snapshot_before();
         send_command(bad[i], 0);
         assert_rejected(SWIPENAV_CAN_COMMAND_FRAME_ID, REJECT_UNKNOWN_COMMAND, 0, 2);
     }
+}
+
+/* FirmwareInfo: after power-on, after Command reset, and on Command info;
+ * info changes nothing else */
+static int firmware_info_frames(struct swipenav_can_firmware_info_t *last)
+{
+    int n = 0;
+    for (int i = 0; i < th.n_sent; i++) {
+        if (th.sent[i].id == bus_id(robot.cfg.node_id, SWIPENAV_CAN_FIRMWARE_INFO_FRAME_ID)) {
+            assert_int_equal(swipenav_can_firmware_info_unpack(last, th.sent[i].data, 8), 0);
+            n++;
+        }
+    }
+    return n;
+}
+
+static void test_firmware_info_after_boot_reset_and_on_request(void **state)
+{
+    (void)state;
+    struct swipenav_can_firmware_info_t fi;
+    robot_config_t cfg;
+    robot_config_default(&cfg);
+    cfg.build_id = 0xBEEFu;
+    robot_hal_t hal = test_hal_make(&th);
+    assert_int_equal(robot_init(&robot, &cfg, &hal), 0);
+    ticks(1);
+    assert_int_equal(firmware_info_frames(&fi), 1);
+    assert_int_equal(fi.dbc_hash, SWIPENAV_DBC_HASH);
+    assert_int_equal(fi.version_major, SWIPENAV_FW_VERSION_MAJOR);
+    assert_int_equal(fi.version_minor, SWIPENAV_FW_VERSION_MINOR);
+    assert_int_equal(fi.version_patch, SWIPENAV_FW_VERSION_PATCH);
+    assert_int_equal(fi.build_id, 0xBEEFu);
+    ticks(500);
+    th.n_sent = 0;
+    ticks(500);
+    assert_int_equal(firmware_info_frames(&fi), 0); /* not periodic */
+    /* on request: the only change is the frame */
+    memcpy(&before, &robot, sizeof robot);
+    send_command(4, 0);
+    assert_true(robot.info_now);
+    robot.info_now = false;
+    assert_memory_equal(&before, &robot, sizeof robot);
+    robot.info_now = true;
+    th.n_sent = 0;
+    ticks(1);
+    assert_int_equal(firmware_info_frames(&fi), 1);
+    /* after Command reset */
+    th.n_sent = 0;
+    send_command(3, 0);
+    ticks(1);
+    assert_int_equal(firmware_info_frames(&fi), 1);
 }
 
 static void test_command_follow_mode_5_is_out_of_range(void **state)
@@ -923,7 +976,8 @@ int main(void)
         T(test_circle_obstacle_with_nonzero_half_y_rejected),
         T(test_obstacle_set_and_remove_accepted),
         T(test_obstacle_remove_bad_index_and_empty_entry_rejected),
-        T(test_command_not_1_to_3_is_unknown_command),
+        T(test_command_not_1_to_4_is_unknown_command),
+        T(test_firmware_info_after_boot_reset_and_on_request),
         T(test_command_follow_mode_5_is_out_of_range),
         T(test_null_robot_or_frame_is_an_assertion_not_bus_noise),
         T(test_set_nav_params_rejects_change_nothing),

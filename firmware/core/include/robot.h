@@ -71,6 +71,9 @@ typedef struct {
     uint16_t velocity_period_ms;
     uint16_t bus_health_period_ms;
     uint16_t nav_status_period_ms;
+    /* build id the port reports in FirmwareInfo (the first 4 hex digits of
+     * the git commit it was built from; 0 when unknown) */
+    uint16_t build_id;
 } robot_config_t;
 
 void robot_config_default(robot_config_t *cfg);

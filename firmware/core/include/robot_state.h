@@ -73,6 +73,7 @@ struct robot {
     uint32_t tx_dropped;           /* frames the port's TX queue refused */
     can_health_t can_health;       /* last report of the port */
     bool status_now;               /* send Status in this tick (weights applied) */
+    bool info_now;                 /* send FirmwareInfo in this tick (boot, reset, info) */
 
     /* telemetry: ticks since each frame was last sent */
     uint16_t since_status, since_pose, since_velocity, since_bus_health, since_nav_status;

@@ -174,6 +174,7 @@ int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal
     robot->since_bus_health = telemetry_phase(cfg->bus_health_period_ms, 7u);
     robot->since_nav_status = telemetry_phase(cfg->nav_status_period_ms, 57u);
     robot->hal.motor_set_voltage(robot->hal.ctx, 0, 0);
+    robot->info_now = true; /* FirmwareInfo after every power-on reset */
     return 0;
 }
 
@@ -236,6 +237,7 @@ void robot_do_reset(robot_t *robot)
     robot->nav.state = NAV_OFF;
     robot->nav.reason = NAV_REASON_NONE;
     robot->nav.have_path = false;
+    robot->info_now = true;
 }
 
 void robot_heartbeat_received(robot_t *robot)
@@ -449,6 +451,10 @@ static void telemetry(robot_t *robot)
     }
     if (due(&robot->since_nav_status, robot->cfg.nav_status_period_ms)) {
         robot_send_nav_status(robot);
+    }
+    if (robot->info_now) {
+        robot->info_now = false;
+        robot_send_firmware_info(robot);
     }
 }
 

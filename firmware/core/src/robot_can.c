@@ -24,6 +24,8 @@
 #include "robot_assert.h"
 #include "robot_internal.h"
 #include "swipenav_can.h"
+#include "swipenav_dbc_hash.h"
+#include "version.h"
 
 #define NODE_SHIFT 5u
 #define COMMAND_ID_MASK 0x1Fu
@@ -298,6 +300,9 @@ static int on_command(robot_t *robot, const can_frame_t *f, reject_reason_t *rea
     case SWIPENAV_CAN_COMMAND_COMMAND_STOP_CHOICE:
         robot_do_stop(robot);
         return 0;
+    case SWIPENAV_CAN_COMMAND_COMMAND_INFO_CHOICE:
+        robot->info_now = true; /* FirmwareInfo at the end of this tick */
+        return 0;
     default: /* SWIPENAV_CAN_COMMAND_COMMAND_RESET_CHOICE, by the range check */
         robot_do_reset(robot);
         return 0;
@@ -512,5 +517,19 @@ void robot_send_nav_status(robot_t *robot)
     m.plans = robot->nav.plans;
     if (swipenav_can_nav_status_pack(buf, &m, sizeof(buf)) == (int)sizeof(buf)) {
         robot_send(robot, SWIPENAV_CAN_NAV_STATUS_FRAME_ID, buf, (uint8_t)sizeof(buf));
+    }
+}
+
+void robot_send_firmware_info(robot_t *robot)
+{
+    struct swipenav_can_firmware_info_t m = { 0 };
+    uint8_t buf[SWIPENAV_CAN_FIRMWARE_INFO_LENGTH];
+    m.dbc_hash = SWIPENAV_DBC_HASH;
+    m.version_major = (uint8_t)SWIPENAV_FW_VERSION_MAJOR;
+    m.version_minor = (uint8_t)SWIPENAV_FW_VERSION_MINOR;
+    m.version_patch = (uint8_t)SWIPENAV_FW_VERSION_PATCH;
+    m.build_id = robot->cfg.build_id;
+    if (swipenav_can_firmware_info_pack(buf, &m, sizeof(buf)) == (int)sizeof(buf)) {
+        robot_send(robot, SWIPENAV_CAN_FIRMWARE_INFO_FRAME_ID, buf, (uint8_t)sizeof(buf));
     }
 }

@@ -26,7 +26,9 @@ PORT_PY ?= python3
 
 ARM_ARCH_FLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
 PORT_INC := -I$(PORT_DIR)/include $(CORE_INC)
-PORT_DEFS := -DPORT_NODE_ID=$(NODE_ID)u -DPORT_CAN_BITRATE=$(CAN_BITRATE)u
+# FirmwareInfo.build_id: the first 4 hex digits of the git commit (0 outside git)
+PORT_BUILD_ID := $(shell git rev-parse HEAD 2>/dev/null | cut -c1-4)
+PORT_DEFS := -DPORT_NODE_ID=$(NODE_ID)u -DPORT_CAN_BITRATE=$(CAN_BITRATE)u -DPORT_BUILD_ID=0x$(or $(PORT_BUILD_ID),0)u
 PORT_CFLAGS := $(CSTD) $(CWARN) $(ARM_ARCH_FLAGS) $(PORT_OPT) -g3 \
 	-ffunction-sections -fdata-sections -fstack-usage -fcallgraph-info=su \
 	-ffreestanding -fno-common $(PORT_INC) $(PORT_DEFS)

@@ -10,6 +10,7 @@ through this module, and so through cantools and the DBC.
 from __future__ import annotations
 
 import functools
+import hashlib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -40,6 +41,26 @@ def load_database() -> Database:
     db = cantools.database.load_file(str(dbc_path()), database_format="dbc", strict=True)
     assert isinstance(db, Database)
     return db
+
+
+def fingerprint(db: Database | None = None) -> int:
+    """32-bit protocol fingerprint of a DBC: the first 4 bytes (big endian) of
+    the SHA-256 of a canonical text of everything that decides the bits on the
+    bus (per message: id, name, length; per signal: name, start bit, length,
+    byte order, sign, scale, offset, limits and value table), not of its
+    comments. The firmware carries it (firmware/protocol/swipenav_dbc_hash.h,
+    written by `make protocol-regen`) and reports it in FirmwareInfo, so the
+    host can refuse a robot built from another DBC."""
+    db = load_database() if db is None else db
+    lines = []
+    for m in sorted(db.messages, key=lambda m: m.frame_id):
+        lines.append(f"M {m.frame_id} {m.name} {m.length}")
+        for sg in m.signals:
+            choices = ",".join(f"{k}={v}" for k, v in sorted((sg.choices or {}).items()))
+            lines.append(f"S {sg.name} {sg.start} {sg.length} {sg.byte_order} {int(sg.is_signed)} "
+                         f"{sg.scale!r} {sg.offset!r} {sg.minimum!r} {sg.maximum!r} [{choices}]")
+    digest = hashlib.sha256("\n".join(lines).encode()).digest()
+    return int.from_bytes(digest[:4], "big")
 
 
 def check_node_id(node_id: int) -> int:

@@ -49,3 +49,34 @@ def test_firmware_timestamp_filter_only_drops_one_line_per_file() -> None:
     for name in ("swipenav_can.h", "swipenav_can.c"):
         text = (PROTO / name).read_text()
         assert len(text.splitlines()) - len(_strip_timestamp(text)) == 1
+
+
+def test_firmware_committed_dbc_hash_is_the_dbc_fingerprint() -> None:
+    """firmware/protocol/swipenav_dbc_hash.h (FirmwareInfo.dbc_hash) is the
+    protocol fingerprint of today's DBC: `make protocol-regen` writes both."""
+    import re
+
+    from swipenav_host import protocol
+
+    text = (PROTO / "swipenav_dbc_hash.h").read_text()
+    m = re.search(r"#define SWIPENAV_DBC_HASH 0x([0-9A-F]{8})u", text)
+    assert m, "swipenav_dbc_hash.h has no SWIPENAV_DBC_HASH"
+    assert int(m.group(1), 16) == protocol.fingerprint(), "run make protocol-regen"
+
+
+def test_fingerprint_changes_with_a_signal_and_not_with_a_comment(tmp_path: Path) -> None:
+    import cantools
+
+    from swipenav_host import protocol
+
+    text = DBC.read_text()
+    moved = text.replace(" SG_ w_o : 0|16@1+ (0.001,0) [0|50]", " SG_ w_o : 0|16@1+ (0.002,0) [0|50]", 1)
+    commented = text.replace('CM_ SG_ 1 w_o "Repulsive weight', 'CM_ SG_ 1 w_o "The repulsive weight', 1)
+    assert moved != text and commented != text
+    fp = []
+    for i, t in enumerate((moved, commented)):
+        f = tmp_path / f"{i}.dbc"
+        f.write_text(t)
+        fp.append(protocol.fingerprint(cantools.database.load_file(str(f), database_format="dbc", strict=True)))
+    assert fp[0] != protocol.fingerprint()
+    assert fp[1] == protocol.fingerprint()

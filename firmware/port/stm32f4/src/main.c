@@ -139,6 +139,7 @@ int main(void)
 
     robot_config_default(&config);
     config.node_id = (uint8_t)PORT_NODE_ID;
+    config.build_id = (uint16_t)PORT_BUILD_ID;
     const robot_hal_t hal = {NULL, hal_can_send, hal_motor, hal_encoders};
     if (robot_init(&robot, &config, &hal) != 0) {
         port_fatal("robot_init rejected the configuration", PORT_NODE_ID, 0u);
