@@ -217,28 +217,50 @@ int candump_reader_open(candump_reader_t *rd, const char *path, char *err, size_
     return 0;
 }
 
+/* Reads one line (its '\n' kept) into buf, byte by byte: fgets cannot tell
+ * a NUL byte from the end of the string, so a line starting with one would
+ * read as blank. 1: a line; 0: end of file; -1: error in why. */
+static int read_line(FILE *f, char *buf, size_t cap, char *why, size_t why_len)
+{
+    size_t n = 0;
+    int c = EOF;
+    while ((c = getc(f)) != EOF) {
+        if (c == '\0') {
+            snprintf(why, why_len, "NUL byte at column %u (a candump log is text)", (unsigned)n + 1u);
+            return -1;
+        }
+        if (c == '\n') {
+            buf[n++] = '\n';
+            break;
+        }
+        if (n >= cap - 2u) {
+            snprintf(why, why_len, "line longer than %d characters", CANDUMP_LINE_MAX);
+            return -1;
+        }
+        buf[n++] = (char)c;
+    }
+    buf[n] = '\0';
+    if (c == EOF && ferror(f)) {
+        snprintf(why, why_len, "read error");
+        return -1;
+    }
+    return (c == EOF && n == 0) ? 0 : 1;
+}
+
 int candump_reader_next(candump_reader_t *rd, candump_record_t *out, char *err, size_t err_len)
 {
+    /* CANDUMP_LINE_MAX characters before the '\n', the '\n', the NUL */
     char line[CANDUMP_LINE_MAX + 2];
     char why[160];
     for (;;) {
-        size_t n;
-        int rc;
-        if (fgets(line, (int)sizeof line, rd->file) == NULL) {
-            if (ferror(rd->file)) {
-                snprintf(err, err_len, "%s:%u: read error", rd->path, rd->line + 1u);
-                return -1;
-            }
+        int rc = read_line(rd->file, line, sizeof line, why, sizeof why);
+        if (rc == 0) {
             return 0;
         }
         ++rd->line;
-        n = strlen(line);
-        if (n > 0 && line[n - 1] != '\n' && !feof(rd->file)) {
-            snprintf(err, err_len, "%s:%u: line longer than %d characters", rd->path, rd->line,
-                     CANDUMP_LINE_MAX);
-            return -1;
+        if (rc > 0) {
+            rc = candump_parse_line(line, out, why, sizeof why);
         }
-        rc = candump_parse_line(line, out, why, sizeof why);
         if (rc < 0) {
             snprintf(err, err_len, "%s:%u: %s", rd->path, rd->line, why);
             return -1;

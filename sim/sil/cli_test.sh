@@ -74,6 +74,9 @@ printf '(0.000000) can0 002##0F4010000\n' > fd.log
 expect_exit 2 "fd.log:1: CAN FD frames" -- --plant "$PLANT" --config scen.conf --frames fd.log --trace bad.csv --tx-log bad.log
 printf '(0.000000) can0 002#001122334455667788\n' > long.log
 expect_exit 2 "long.log:1: more than 8 data bytes" -- --plant "$PLANT" --config scen.conf --frames long.log --trace bad.csv --tx-log bad.log
+# a NUL byte starting a line once read as a blank line, skipped in silence
+printf '(0.000000) can0 002#F4010000\n\000(0.001000) can0 005#0101\n' > nul.log
+expect_exit 2 "nul.log:2: NUL byte at column 1" -- --plant "$PLANT" --config scen.conf --frames nul.log --trace bad.csv --tx-log bad.log
 printf '(0.000000) can0 802#00\n' > id.log
 expect_exit 2 "id.log:1: standard CAN id 802 exceeds 7FF" -- --plant "$PLANT" --config scen.conf --frames id.log --trace bad.csv --tx-log bad.log
 printf 'duration_s = 1\n\nfoo = 3\n' > unknown.conf

@@ -190,6 +190,88 @@ static void test_reader_reports_file_and_line(void **state)
     assert_non_null(strstr(err, "absent.log: cannot open"));
 }
 
+static const char *write_tmp_bytes(const char *name, const char *bytes, size_t n)
+{
+    static char path[512];
+    FILE *f;
+    snprintf(path, sizeof path, "%s/%s", SWIPENAV_TMP, name);
+    f = fopen(path, "wb");
+    if (f == NULL) {
+        print_error("cannot write %s\n", path);
+        fail();
+    }
+    assert_int_equal(fwrite(bytes, 1, n, f), n);
+    fclose(f);
+    return path;
+}
+
+/* A NUL byte anywhere in a line is refused with FILE:LINE and its column:
+ * a line starting with one once read as blank and was skipped in silence. */
+static void test_reader_refuses_nul_bytes(void **state)
+{
+    static const char leading[] = "(0.001000) can0 0A1#01\n\0(0.002000) can0 0A2#\n";
+    static const char inner[] = "(0.001000) can0 0A1#01\0junk\n";
+    static const char alone[] = "\0\n(0.001000) can0 0A1#01\n";
+    candump_reader_t rd;
+    candump_record_t r;
+    char err[400];
+    char want[600];
+    const char *path;
+    (void)state;
+
+    path = write_tmp_bytes("nul_leading.log", leading, sizeof leading - 1);
+    assert_int_equal(candump_reader_open(&rd, path, err, sizeof err), 0);
+    assert_int_equal(candump_reader_next(&rd, &r, err, sizeof err), 1);
+    assert_int_equal(candump_reader_next(&rd, &r, err, sizeof err), -1);
+    snprintf(want, sizeof want, "%s:2: NUL byte at column 1", path);
+    assert_non_null(strstr(err, want));
+    candump_reader_close(&rd);
+
+    path = write_tmp_bytes("nul_inner.log", inner, sizeof inner - 1);
+    assert_int_equal(candump_reader_open(&rd, path, err, sizeof err), 0);
+    assert_int_equal(candump_reader_next(&rd, &r, err, sizeof err), -1);
+    snprintf(want, sizeof want, "%s:1: NUL byte at column 23", path);
+    assert_non_null(strstr(err, want));
+    candump_reader_close(&rd);
+
+    path = write_tmp_bytes("nul_alone.log", alone, sizeof alone - 1);
+    assert_int_equal(candump_reader_open(&rd, path, err, sizeof err), 0);
+    assert_int_equal(candump_reader_next(&rd, &r, err, sizeof err), -1);
+    snprintf(want, sizeof want, "%s:1: NUL byte at column 1", path);
+    assert_non_null(strstr(err, want));
+    candump_reader_close(&rd);
+}
+
+/* The length limit still holds with the byte-wise reader: CANDUMP_LINE_MAX
+ * characters before the newline are read, one more is refused. */
+static void test_reader_line_length_limit(void **state)
+{
+    char text[CANDUMP_LINE_MAX + 8];
+    candump_reader_t rd;
+    candump_record_t r;
+    char err[400];
+    const char *head = "(0.001000) can0 0A1#01";
+    size_t n = strlen(head);
+    const char *path;
+    (void)state;
+    memcpy(text, head, n);
+    memset(text + n, ' ', CANDUMP_LINE_MAX - n); /* trailing blanks are allowed */
+    text[CANDUMP_LINE_MAX] = '\n';
+    path = write_tmp_bytes("max.log", text, CANDUMP_LINE_MAX + 1);
+    assert_int_equal(candump_reader_open(&rd, path, err, sizeof err), 0);
+    assert_int_equal(candump_reader_next(&rd, &r, err, sizeof err), 1);
+    assert_int_equal(candump_reader_next(&rd, &r, err, sizeof err), 0);
+    candump_reader_close(&rd);
+
+    text[CANDUMP_LINE_MAX] = ' ';
+    text[CANDUMP_LINE_MAX + 1] = '\n';
+    path = write_tmp_bytes("over.log", text, CANDUMP_LINE_MAX + 2);
+    assert_int_equal(candump_reader_open(&rd, path, err, sizeof err), 0);
+    assert_int_equal(candump_reader_next(&rd, &r, err, sizeof err), -1);
+    assert_non_null(strstr(err, ":1: line longer than 256 characters"));
+    candump_reader_close(&rd);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -198,6 +280,8 @@ int main(void)
         cmocka_unit_test(test_rejects_malformed_and_unsupported_frames),
         cmocka_unit_test(test_format_matches_candump_and_round_trips),
         cmocka_unit_test(test_reader_reports_file_and_line),
+        cmocka_unit_test(test_reader_refuses_nul_bytes),
+        cmocka_unit_test(test_reader_line_length_limit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
