@@ -221,38 +221,67 @@ static void chomp(char *s)
     if (n > 0 && s[n - 1] == '\r') s[--n] = '\0';
 }
 
+/* One line into buf without its line end, byte by byte: fgets cannot tell a
+ * NUL byte from the end of the string (a line starting with one would read
+ * as blank). 1: a line; 0: end of file; -1: error set. */
+static int read_line(FILE *f, char *buf, size_t cap, const char *name, unsigned lineno,
+                     char *err, size_t err_len)
+{
+    size_t n = 0;
+    int c = EOF;
+    while ((c = getc(f)) != EOF && c != '\n') {
+        if (c == '\0') {
+            set_err(err, err_len, name, lineno, "NUL byte at column %u (a TOML file is text)",
+                    (unsigned)n + 1u);
+            return -1;
+        }
+        if (n >= cap - 1u) {
+            set_err(err, err_len, name, lineno, "line longer than %d characters", CONF_LINE_MAX);
+            return -1;
+        }
+        buf[n++] = (char)c;
+    }
+    buf[n] = '\0';
+    if (c == EOF && ferror(f)) {
+        set_err(err, err_len, name, lineno, "read error");
+        return -1;
+    }
+    return (c == EOF && n == 0) ? 0 : 1;
+}
+
+int conf_parse_stream(conf_t *conf, const char *name, FILE *f, char *err, size_t err_len)
+{
+    /* CONF_LINE_MAX characters and a '\r' before the '\n' (as before: "\r\n" files) */
+    char line[CONF_LINE_MAX + 2];
+    unsigned lineno = 0;
+    int rc;
+    conf_reset(conf, name);
+    while ((rc = read_line(f, line, sizeof line, name, lineno + 1u, err, err_len)) != 0) {
+        ++lineno;
+        if (rc < 0) {
+            return -1;
+        }
+        chomp(line);
+        if (parse_line(conf, line, lineno, err, err_len) != 0) {
+            return -1;
+        }
+    }
+    return 0;
+}
+
 int conf_parse_file(conf_t *conf, const char *path, char *err, size_t err_len)
 {
     FILE *f;
-    char line[CONF_LINE_MAX + 3];
-    unsigned lineno = 0;
+    int rc;
     conf_reset(conf, path);
     f = fopen(path, "r");
     if (f == NULL) {
         set_err(err, err_len, path, 0, "cannot open: %s", strerror(errno));
         return -1;
     }
-    while (fgets(line, (int)sizeof line, f) != NULL) {
-        size_t n = strlen(line);
-        ++lineno;
-        if (n > 0 && line[n - 1] != '\n' && !feof(f)) {
-            set_err(err, err_len, path, lineno, "line longer than %d characters", CONF_LINE_MAX);
-            fclose(f);
-            return -1;
-        }
-        chomp(line);
-        if (parse_line(conf, line, lineno, err, err_len) != 0) {
-            fclose(f);
-            return -1;
-        }
-    }
-    if (ferror(f)) {
-        set_err(err, err_len, path, lineno, "read error");
-        fclose(f);
-        return -1;
-    }
+    rc = conf_parse_stream(conf, path, f, err, err_len);
     fclose(f);
-    return 0;
+    return rc;
 }
 
 int conf_parse_text(conf_t *conf, const char *name, const char *text, char *err,

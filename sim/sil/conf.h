@@ -22,6 +22,7 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdio.h>
 
 #define CONF_MAX_ENTRIES 96
 #define CONF_KEY_MAX 64
@@ -43,6 +44,9 @@ typedef struct {
 
 /* 0, or -1 with err = "FILE:LINE: reason" (or "FILE: reason"). */
 int conf_parse_file(conf_t *conf, const char *path, char *err, size_t err_len);
+/* Same, from an open stream (not closed); name is used in messages. A NUL
+ * byte in a line is an error. */
+int conf_parse_stream(conf_t *conf, const char *name, FILE *f, char *err, size_t err_len);
 /* Same, from a NUL-terminated text; name is used in messages. */
 int conf_parse_text(conf_t *conf, const char *name, const char *text, char *err,
                     size_t err_len);

@@ -9,11 +9,16 @@
 #include <cmocka.h>
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "conf.h"
 
 static conf_t conf;
+
+#ifndef SWIPENAV_TMP
+#define SWIPENAV_TMP "/tmp"
+#endif
 
 static void test_accepts_the_flat_toml_subset(void **state)
 {
@@ -106,6 +111,63 @@ static void test_conf_error_prefixes_file_and_line(void **state)
     assert_string_equal(err, "k.conf: missing key 'bar'");
 }
 
+static const char *write_tmp_bytes(const char *name, const char *bytes, size_t n)
+{
+    static char path[512];
+    FILE *f;
+    snprintf(path, sizeof path, "%s/%s", SWIPENAV_TMP, name);
+    f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(bytes, 1, n, f), n);
+    fclose(f);
+    return path;
+}
+
+/* A NUL byte in a file line is refused with FILE:LINE and its column (a
+ * line starting with one once read as blank, and the rest of it was lost). */
+static void test_file_with_a_nul_byte_is_refused(void **state)
+{
+    static const char leading[] = "a = 1\n\0b = 2\n";
+    static const char inner[] = "a = 1\0 b = 2\n";
+    char err[600], want[700];
+    const char *path;
+    (void)state;
+    path = write_tmp_bytes("nul_leading.conf", leading, sizeof leading - 1);
+    assert_int_equal(conf_parse_file(&conf, path, err, sizeof err), -1);
+    snprintf(want, sizeof want, "%s:2: NUL byte at column 1", path);
+    assert_string_equal(strstr(err, want) != NULL ? want : err, want);
+    path = write_tmp_bytes("nul_inner.conf", inner, sizeof inner - 1);
+    assert_int_equal(conf_parse_file(&conf, path, err, sizeof err), -1);
+    snprintf(want, sizeof want, "%s:1: NUL byte at column 6", path);
+    assert_string_equal(strstr(err, want) != NULL ? want : err, want);
+}
+
+/* The file reader and the text reader keep the same line-length limit. */
+static void test_file_and_text_agree_on_the_line_limit(void **state)
+{
+    char text[CONF_LINE_MAX + 8];
+    char err[600];
+    const char *path;
+    size_t n;
+    (void)state;
+    memcpy(text, "a = 1", 5);
+    memset(text + 5, ' ', CONF_LINE_MAX + 1 - 5); /* 511 characters: 510 and a '\r' */
+    n = CONF_LINE_MAX + 1;
+    text[n] = '\n';
+    text[n + 1] = '\0';
+    path = write_tmp_bytes("max.conf", text, n + 1);
+    assert_int_equal(conf_parse_file(&conf, path, err, sizeof err), 0);
+    assert_int_equal(conf_parse_text(&conf, "max.conf", text, err, sizeof err), 0);
+    text[n] = ' ';
+    text[n + 1] = '\n';
+    text[n + 2] = '\0';
+    path = write_tmp_bytes("over.conf", text, n + 2);
+    assert_int_equal(conf_parse_file(&conf, path, err, sizeof err), -1);
+    assert_non_null(strstr(err, ":1: line longer than 510 characters"));
+    assert_int_equal(conf_parse_text(&conf, "over.conf", text, err, sizeof err), -1);
+    assert_non_null(strstr(err, ":1: line longer than 510 characters"));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -113,6 +175,8 @@ int main(void)
         cmocka_unit_test(test_rejects_everything_else_with_file_and_line),
         cmocka_unit_test(test_missing_file_is_an_error),
         cmocka_unit_test(test_conf_error_prefixes_file_and_line),
+        cmocka_unit_test(test_file_with_a_nul_byte_is_refused),
+        cmocka_unit_test(test_file_and_text_agree_on_the_line_limit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
