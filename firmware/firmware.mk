@@ -11,6 +11,10 @@ CORE_HDR := $(wildcard $(CORE_DIR)/include/*.h) $(PROTO_DIR)/swipenav_can.h $(PR
 
 NATIVE_CFLAGS := $(CSTD) $(CWARN) -O2 -g $(CORE_INC)
 SAN_CFLAGS := $(CSTD) $(CWARN) -O1 -g $(SAN_FLAGS) $(CORE_INC)
+# Objects depend on the headers they include, as the compiler lists them
+# (-MMD -MP: OBJ.d beside each object, read back below): editing a header
+# rebuilds what includes it and nothing else.
+DEPFLAGS = -MMD -MP
 # The generated codec is not ours to restyle: the core's strict set minus the
 # two warnings cantools' output trips.
 PROTO_CWARN_RELAX := -Wno-conversion -Wno-sign-conversion
@@ -22,18 +26,19 @@ CORE_SAN_OBJ := $(patsubst $(CORE_DIR)/src/%.c,$(SAN_OBJ_DIR)/core/%.o,$(CORE_SR
 CORE_LIB := $(BUILD)/native/libswipenav_core.a
 CORE_SAN_LIB := $(BUILD)/native-san/libswipenav_core.a
 
-$(NATIVE_OBJ_DIR)/core/%.o: $(CORE_DIR)/src/%.c $(CORE_HDR)
+$(NATIVE_OBJ_DIR)/core/%.o: $(CORE_DIR)/src/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(NATIVE_CFLAGS) -c $< -o $@
-$(SAN_OBJ_DIR)/core/%.o: $(CORE_DIR)/src/%.c $(CORE_HDR)
+	$(CC) $(NATIVE_CFLAGS) $(DEPFLAGS) -c $< -o $@
+$(SAN_OBJ_DIR)/core/%.o: $(CORE_DIR)/src/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(SAN_CFLAGS) -c $< -o $@
-$(NATIVE_OBJ_DIR)/protocol/swipenav_can.o: $(PROTO_SRC) $(PROTO_DIR)/swipenav_can.h
+	$(CC) $(SAN_CFLAGS) $(DEPFLAGS) -c $< -o $@
+$(NATIVE_OBJ_DIR)/protocol/swipenav_can.o: $(PROTO_SRC)
 	@mkdir -p $(dir $@)
-	$(CC) $(NATIVE_CFLAGS) $(PROTO_CWARN_RELAX) -c $< -o $@
-$(SAN_OBJ_DIR)/protocol/swipenav_can.o: $(PROTO_SRC) $(PROTO_DIR)/swipenav_can.h
+	$(CC) $(NATIVE_CFLAGS) $(PROTO_CWARN_RELAX) $(DEPFLAGS) -c $< -o $@
+$(SAN_OBJ_DIR)/protocol/swipenav_can.o: $(PROTO_SRC)
 	@mkdir -p $(dir $@)
-	$(CC) $(SAN_CFLAGS) $(PROTO_CWARN_RELAX) -c $< -o $@
+	$(CC) $(SAN_CFLAGS) $(PROTO_CWARN_RELAX) $(DEPFLAGS) -c $< -o $@
+-include $(CORE_OBJ:.o=.d) $(CORE_SAN_OBJ:.o=.d)
 
 $(CORE_LIB): $(CORE_OBJ)
 	@rm -f $@ && ar rcs $@ $^

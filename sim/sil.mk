@@ -38,12 +38,13 @@ SIM_SAN_LIB := $(BUILD)/sim/libswipenav_sim_san.a
 SIL_BIN := $(BUILD)/sim/swipenav-sil
 TICK_BENCH_BIN := $(BUILD)/sim/swipenav-tick-bench
 
-$(SIM_OBJ_DIR)/%.o: sim/%.c $(SIM_HDR)
+$(SIM_OBJ_DIR)/%.o: sim/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(SIM_CFLAGS) -c $< -o $@
-$(SIM_SAN_OBJ_DIR)/%.o: sim/%.c $(SIM_HDR)
+	$(CC) $(SIM_CFLAGS) $(DEPFLAGS) -c $< -o $@
+$(SIM_SAN_OBJ_DIR)/%.o: sim/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(SIM_SAN_CFLAGS) -c $< -o $@
+	$(CC) $(SIM_SAN_CFLAGS) $(DEPFLAGS) -c $< -o $@
+-include $(wildcard $(SIM_OBJ_DIR)/*/*.d $(SIM_SAN_OBJ_DIR)/*/*.d)
 
 $(SIM_LIB): $(SIM_BASE_OBJ) $(SIM_WORLD_OBJ)
 	@rm -f $@ && ar rcs $@ $^
