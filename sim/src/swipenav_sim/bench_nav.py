@@ -246,7 +246,9 @@ TARGETS = {"success_pct": f">= {TARGET_SUCCESS_PCT:g} %", "body_contacts": f"<= 
 
 
 def bench_parts(summary: dict[str, dict[str, Any]], wall_s: float, n_scenes: int) -> list[dict[str, Any]]:
-    """Entries for tools/bench_collect.py; target and met where a target applies."""
+    """Entries for tools/bench_collect.py; target and met where a target
+    applies. A figure with no data (e.g. no successful run to take a path
+    ratio of) is left out: JSON has no NaN."""
     spec = [("success_pct", "nav_{m}_success_reachable", "%"),
             ("body_contacts", "nav_{m}_body_contacts", "runs"),
             ("unreachable_reported_pct", "nav_{m}_unreachable_reported", "%"),
@@ -262,8 +264,9 @@ def bench_parts(summary: dict[str, dict[str, Any]], wall_s: float, n_scenes: int
         met = targets_met(s)
         for key, name, unit in spec:
             v = s[key]
-            e: dict[str, Any] = {"name": name.format(m=mode), "value": float("nan") if v is None else float(v),
-                                 "unit": unit}
+            if v is None:
+                continue
+            e: dict[str, Any] = {"name": name.format(m=mode), "value": float(v), "unit": unit}
             if key in TARGETS:
                 e["target"] = TARGETS[key]
                 e["target_applies"] = mode in TARGET_MODES

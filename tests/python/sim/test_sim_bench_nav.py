@@ -54,7 +54,9 @@ def test_tiny_bench_run_writes_well_formed_results(tmp_path: Path, sil_binary: P
     printed = capsys.readouterr().out
     assert rc == 0
     assert "reachable scenes: success" in printed and "per family" in printed and "targets:" in printed
-    part = json.loads((out / "nav.part.json").read_text())
+    def no_nan(c: str) -> None:
+        raise AssertionError(f"{c} in JSON")
+    part = json.loads((out / "nav.part.json").read_text(), parse_constant=no_nan)
     assert isinstance(part, list) and part
     for e in part:
         assert {"name", "value", "unit"} <= e.keys() and isinstance(e["value"], float)
@@ -66,7 +68,7 @@ def test_tiny_bench_run_writes_well_formed_results(tmp_path: Path, sil_binary: P
     succ = next(e for e in part if e["name"] == "nav_robust_success_reachable")
     assert succ["target"] == ">= 98 %" and succ["target_applies"] is True and isinstance(succ["met"], bool)
     assert next(e for e in part if e["name"] == "nav_paper_success_reachable")["target_applies"] is False
-    res = json.loads((out / "nav_results.json").read_text())
+    res = json.loads((out / "nav_results.json").read_text(), parse_constant=no_nan)
     assert res["count"] == len(SC.FAMILIES) and len(res["runs"]) == 2 * len(SC.FAMILIES)
     assert {s["family"] for s in res["scenes"]} == set(SC.FAMILIES)
     for mode in ("paper", "robust"):
@@ -160,3 +162,10 @@ def test_a_work_directory_with_blanks_is_refused_before_any_run(tmp_path: Path, 
     with pytest.raises(B.BenchError, match="has blanks"):
         B.run_jobs(jobs, sil_binary, DEFAULT_PLANT_FILE, workers=1, trace_every=10, work=tmp_path)
     assert not list(tmp_path.glob("batch_*.list")) and not jobs[0].trace.exists()
+
+
+def test_bench_parts_leave_out_figures_without_data() -> None:
+    s = B.summarise([_run("robust", True, False), _run("robust", False, reported=True)])
+    assert s["ratio_median"] is None
+    names = {e["name"] for e in B.bench_parts({"robust": s}, 1.0, 2)}
+    assert "nav_robust_path_over_shortest_median" not in names and "nav_robust_success_reachable" in names
