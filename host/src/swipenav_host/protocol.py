@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -30,8 +31,16 @@ class ProtocolError(ValueError):
     """A frame or a value that the protocol does not allow."""
 
 
+DBC_ENV = "SWIPENAV_DBC"
+
+
 def dbc_path() -> Path:
-    """Path of the DBC file that ships with this package."""
+    """Path of the DBC file that ships with this package, or $SWIPENAV_DBC
+    (to run the host tools against a robot built from another DBC, and in the
+    protocol-mismatch tests)."""
+    override = os.environ.get(DBC_ENV)
+    if override:
+        return Path(override)
     return Path(str(resources.files("swipenav_host") / "data" / "swipenav.dbc"))
 
 
