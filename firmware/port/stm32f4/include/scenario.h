@@ -9,15 +9,33 @@
  * one deliberately bad SetWeights (no set_ bit) that must be rejected; runs
  * until the goal is reached (or 40 s). Checks: goal reached within the
  * tolerance, never inside the box, path 5..15 m, exactly one reject with
- * reason nothing_selected, telemetry present with this node's ids. Phase "bench": 32 obstacles in two
- * rows along the path, 1000 ticks timed with the caller's counter, sorted
- * into planner ticks and velocity-loop-only ticks.
+ * reason nothing_selected, telemetry present with this node's ids.
+ * Phase "bench": 32 obstacles in two rows 2 m off the path (none within the
+ * sense range), paper mode, 1000 ticks timed with the caller's counter,
+ * sorted into planner ticks and velocity-loop-only ticks.
+ * Phase "nav", once per mode (paper, robust, auto): a corridor of 32
+ * circles round the robot (scenario.c: load_corridor), driven to the goal;
+ * every tick timed, planner and velocity ticks apart, and the background
+ * slices (the guide plan) run after each tick as the real image's main loop
+ * runs them (SCENARIO_MS_BUDGET). Checks (robust, auto): goal reached, a
+ * plan, body clearance >= the floor, all 32 obstacles within the sense
+ * range at once, repulsion and floor active, NavStatus sent.
+ * Phase "guide": the guide plan's worst cases with 32 obstacles
+ * (SCENARIO_PLAN_CASES, clutter_job), planned slice by slice with each
+ * slice timed; checks the result (no path / a path round the cup).
  *
- * Output, one line each (integers and 4-decimal fixed point, no float):
+ * Output, one line each (integers and 4-decimal fixed point, no float;
+ * every tag but BENCH, BENCHNAV, PROFILE*, PLANCOST must equal the native
+ * build's, which has no counter and prints none of those):
  *   SCENARIO node=.. state=.. t_ms=.. x=.. y=.. path_m=.. min_clear_m=.. ...
  *   FRAMES rejects=.. status=.. pose=.. ... raw_pose=x,y,theta (Q16.16)
  *   BENCH obstacles=32 ... planner_max=.. velocity_max=..   (with a counter)
  *   PROFILE planner_direction_32=.. per_obstacle=.. follower_step=..
+ *   NAV mode=.. state=.. x=.. y=.. min_clear_m=.. plans=.. slices=.. near_max=..
+ *   BENCHNAV mode=.. planner_max=.. planner_mean=.. velocity_max=.. slice_max=..
+ *   PROFILENAV near=32 nav_sense=.. per_near=.. nav_floor_speed=..
+ *   PLAN case=.. result=.. slices=.. expansions=.. edge_tests=..
+ *   PLANCOST case=.. total=.. slices=.. slice_max=.. slice_max_phase=..
  *   RESULT PASS | RESULT FAIL <reason>
  */
 #ifndef SWIPENAV_SCENARIO_H
@@ -34,6 +52,15 @@
 #define SCENARIO_PAPER_LIMIT_MS 40000u
 #define SCENARIO_BENCH_TICKS 1000u
 #define SCENARIO_BENCH_OBSTACLES 32u
+#define SCENARIO_NAV_MODES 3u          /* paper, robust, auto in the corridor */
+#define SCENARIO_NAV_LIMIT_MS 15000u
+#define SCENARIO_NAV_GOAL_X_MM 3000
+#define SCENARIO_CORRIDOR_X0_MM (-1100) /* the robot starts in the middle of it */
+#define SCENARIO_PLAN_SLICE_LIMIT 4000u
+#define SCENARIO_PLAN_CASES 4u         /* guide plan worst cases (phase_guide) */
+/* Instructions of one millisecond of the 168 MHz core (1 instruction ~ 1
+ * cycle): the QEMU run's background slices start only within it. */
+#define SCENARIO_MS_BUDGET 168000u
 
 typedef struct {
     void *ctx;
@@ -56,6 +83,41 @@ typedef struct {
 } scenario_bench_t;
 
 typedef struct {
+    uint32_t max, n;
+    uint64_t sum;
+} scenario_stat_t;
+
+/* Background slices run by step() (robot_background). */
+typedef struct {
+    uint32_t slices;
+    uint32_t slice_max;   /* instructions (with a counter) */
+    uint32_t late_max;    /* how far the last slice ran past the millisecond */
+    uint8_t slice_max_phase; /* GUIDE_PHASE_* the worst slice started in */
+} scenario_bg_t;
+
+/* One corridor run (phase_nav). */
+typedef struct {
+    uint8_t mode;
+    scenario_stat_t planner, velocity;  /* robot_tick() instructions */
+    scenario_stat_t nav_status_tick;    /* the velocity ticks that sent a NavStatus */
+    uint32_t slices, slice_max, late_max;
+    uint8_t slice_max_phase;
+    uint32_t near_max;     /* most obstacles within the sense range (1 m) */
+    uint32_t close_max, close_ticks; /* closer than c*: where robust/auto's repulsion acts */
+    uint32_t floor_ticks;
+    uint32_t planner_max_near; /* near obstacles in the worst planner tick */
+    uint8_t plans, escapes;
+    fx_t min_clear;
+} scenario_nav_t;
+
+/* One guide plan timed slice by slice (phase_guide). */
+typedef struct {
+    uint8_t result;       /* guide_result_t */
+    uint8_t slice_max_phase;
+    uint32_t slices, expansions, total, slice_max;
+} scenario_plan_t;
+
+typedef struct {
     robot_t robot;
     robot_config_t cfg;
     robot_hal_t hal;
@@ -63,10 +125,16 @@ typedef struct {
     can_ring_t rx;    /* frames to the robot: scenario -> ring -> robot_on_can_frame */
     can_ring_t tx;    /* frames from the robot: can_send -> ring -> checked here */
     const scenario_io_t *io;
-    uint32_t tx_foreign, tx_status, tx_pose, tx_velocity, tx_health, tx_reject, tx_nav_status;
+    uint32_t tx_foreign, tx_status, tx_pose, tx_velocity, tx_health, tx_reject, tx_nav_status, tx_info;
     uint8_t last_reject_reason, last_status_state;
     uint8_t heartbeat_counter;
     scenario_bench_t bench;
+    scenario_bg_t bg;
+    scenario_nav_t nav[SCENARIO_NAV_MODES];
+    scenario_plan_t plan[SCENARIO_PLAN_CASES];
+    guide_job_t job;      /* phase_guide's own plan (the robot's stays untouched) */
+    guide_work_t work;
+    guide_path_t path;
 } scenario_t;
 
 /* Runs both phases; returns 0 when every check passed, 1 otherwise. */

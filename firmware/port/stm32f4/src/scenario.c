@@ -15,6 +15,8 @@
 #define CMD_START 1u
 #define CMD_RESET 3u
 #define MODE_PAPER 1u
+#define MODE_ROBUST 3u
+#define MODE_AUTO 4u
 
 /* ---------------------------------------------------------------- HAL */
 static bool hal_can_send(void *ctx, const can_frame_t *frame)
@@ -121,6 +123,11 @@ static void check_tx(scenario_t *s)
         case SWIPENAV_CAN_NAV_STATUS_FRAME_ID:
             s->tx_nav_status++;
             break;
+#if defined(SWIPENAV_CAN_FIRMWARE_INFO_FRAME_ID)
+        case SWIPENAV_CAN_FIRMWARE_INFO_FRAME_ID: /* after power-on and every Reset */
+            s->tx_info++;
+            break;
+#endif
         case SWIPENAV_CAN_COMMAND_REJECT_FRAME_ID: {
             struct swipenav_can_command_reject_t r;
             if (swipenav_can_command_reject_unpack(&r, f.data, f.dlc) == 0) {
@@ -136,14 +143,66 @@ static void check_tx(scenario_t *s)
     }
 }
 
-/* One 1 ms step of the port's main loop: frames in, tick, plant. Returns
- * the counter delta of robot_tick() (0 without a counter). */
+static const char *phase_name(uint8_t phase)
+{
+    switch (phase) {
+    case GUIDE_PHASE_GOAL: return "goal+graph";
+    case GUIDE_PHASE_VALID: return "validity";
+    default: return "search";
+    }
+}
+
+/* The port's background work after a tick: slices of a pending guide plan
+ * (robot_background), as the real image's main loop runs them. With a
+ * counter (QEMU) a slice starts only while the millisecond of a 168 MHz
+ * core lasts (SCENARIO_MS_BUDGET instructions since the step began,
+ * 1 instruction ~ 1 cycle), so a slice that starts late delays the next
+ * tick by at most its own length (late_max). Without one (native) every
+ * slice runs at once, as the SIL does: both install a plan at the next
+ * planner step as long as it fits the planner period's time. */
+static void background(scenario_t *s, uint32_t t_step)
+{
+    const scenario_io_t *io = s->io;
+    scenario_bg_t *bg = &s->bg;
+    if (io->counter_now == NULL) {
+        while (robot_background(&s->robot)) {
+            bg->slices++;
+        }
+        return;
+    }
+    for (;;) {
+        const uint32_t t0 = io->counter_now(io->ctx);
+        if (t0 - t_step >= SCENARIO_MS_BUDGET) {
+            break;
+        }
+        const uint8_t phase = s->robot.nav.job_started ? s->robot.nav.work.phase : GUIDE_PHASE_GOAL;
+        if (!robot_background(&s->robot)) {
+            break;
+        }
+        const uint32_t raw = io->counter_now(io->ctx) - t0;
+        const uint32_t cost = raw > s->bench.counter_overhead ? raw - s->bench.counter_overhead : 0u;
+        bg->slices++;
+        if (cost > bg->slice_max) {
+            bg->slice_max = cost;
+            bg->slice_max_phase = phase;
+        }
+    }
+    const uint32_t used = io->counter_now(io->ctx) - t_step;
+    if (used > SCENARIO_MS_BUDGET && used - SCENARIO_MS_BUDGET > bg->late_max) {
+        bg->late_max = used - SCENARIO_MS_BUDGET;
+    }
+}
+
+/* One 1 ms step of the port's main loop: frames in, tick, background
+ * slices, plant. Returns the counter delta of robot_tick() (0 without a
+ * counter). */
 static uint32_t step(scenario_t *s)
 {
     const scenario_io_t *io = s->io;
     if (io->wait_tick != NULL) {
         io->wait_tick(io->ctx);
     }
+    const uint32_t t_step = io->counter_now != NULL ? io->counter_now(io->ctx) : 0u;
     can_frame_t f;
     while (can_ring_pop(&s->rx, &f)) {
         robot_on_can_frame(&s->robot, &f);
@@ -156,6 +215,7 @@ static uint32_t step(scenario_t *s)
     } else {
         robot_tick(&s->robot);
     }
+    background(s, t_step);
     loopback_plant_step_1ms(&s->plant);
     check_tx(s);
     return cost;
@@ -385,14 +445,362 @@ static int phase_bench(scenario_t *s)
     return 0;
 }
 
+/* ------------------------------------------------------------ robust / auto */
+
+static void stat_add(scenario_stat_t *st, uint32_t v)
+{
+    st->max = v > st->max ? v : st->max;
+    st->sum += v;
+    st->n++;
+}
+
+static uint32_t stat_mean(const scenario_stat_t *st)
+{
+    return (uint32_t)(st->sum / (st->n != 0u ? st->n : 1u));
+}
+
+static const char *mode_name(uint8_t mode)
+{
+    return mode == MODE_ROBUST ? "robust" : (mode == MODE_AUTO ? "auto" : "paper");
+}
+
+/*
+ * A corridor of 32 circles (r = 0.15 m, two touching rows of 16 at
+ * y = +-0.42 m, x = -1.1..1.15 m), the robot starting in its middle at
+ * (0, 0), goal (3, 0). The body (r_b = 0.2 m) passes with 0.07 m of
+ * clearance on both sides: below the clearance target (0.10 m), so level 1
+ * finds no way through and level 2 (r_b + m + 0.01) plans the straight
+ * line; the bounded repulsion acts (clearance < c*), the floor bounds the
+ * speed (0.07 m is 0.01 m above m + delta) and, until the robot leaves the
+ * corridor, all 32 obstacles are within the sense range (1 m): nav_sense
+ * at its full cost in every planner tick. Paper mode drives the same
+ * corridor (its field is symmetric here) for its own worst tick.
+ */
+static void load_corridor(scenario_t *s)
+{
+    for (uint8_t i = 0u; i < SCENARIO_BENCH_OBSTACLES; i++) {
+        const int16_t x_mm = (int16_t)(SCENARIO_CORRIDOR_X0_MM + 150 * (i >> 1));
+        const int16_t y_mm = (i & 1u) != 0u ? 420 : -420;
+        send_obstacle(s, i, OBSTACLE_CIRCLE, x_mm, y_mm, 150u, 0u);
+        if ((i & 7u) == 7u) {
+            (void)step(s); /* the RX ring holds 32 frames: hand them over in eights */
+        }
+    }
+}
+
+static int phase_nav(scenario_t *s, uint8_t mode, scenario_nav_t *r)
+{
+    send_command(s, CMD_RESET, 0u);
+    send_heartbeat(s);
+    (void)step(s);
+    load_corridor(s);
+    send_weights(s, 1000u, 4000u, true, true);
+    send_goal(s, SCENARIO_NAV_GOAL_X_MM, 0);
+    send_command(s, CMD_START, mode);
+
+    const uint32_t slices0 = s->bg.slices;
+    const uint8_t plans0 = s->robot.nav.plans;
+    s->bg.slice_max = 0u;
+    s->bg.late_max = 0u;
+    r->mode = mode;
+    r->min_clear = NAV_CLEARANCE_NONE_M;
+    robot_snapshot_t snap;
+    uint32_t nav_frames = s->tx_nav_status;
+    const uint32_t nav_frames0 = nav_frames;
+    uint32_t t = 0u;
+    for (; t < SCENARIO_NAV_LIMIT_MS; t++) {
+        if (t % 100u == 99u) {
+            send_heartbeat(s);
+        }
+        const uint32_t raw = step(s);
+        const uint32_t cost = raw > s->bench.counter_overhead ? raw - s->bench.counter_overhead : 0u;
+        const robot_t *rb = &s->robot;
+        if (rb->planner_phase == 0u) { /* this tick ran the planner step */
+            uint32_t rep = 0u;
+            for (uint8_t i = 0u; i < rb->sense.count; i++) {
+                rep += rb->sense.c_m[i] < rb->nav_params.target_m ? 1u : 0u;
+            }
+            if (cost > r->planner.max) {
+                r->planner_max_near = rb->sense.count;
+            }
+            stat_add(&r->planner, cost);
+            r->near_max = rb->sense.count > r->near_max ? rb->sense.count : r->near_max;
+            r->close_ticks += rep > 0u ? 1u : 0u;
+            r->close_max = rep > r->close_max ? rep : r->close_max;
+            r->floor_ticks += rb->nav.floor_active ? 1u : 0u;
+            if (rb->sense.clearance_m < r->min_clear) {
+                r->min_clear = rb->sense.clearance_m;
+            }
+        } else {
+            stat_add(&r->velocity, cost);
+            if (s->tx_nav_status != nav_frames) {
+                stat_add(&r->nav_status_tick, cost); /* a velocity tick that also sent NavStatus */
+            }
+        }
+        nav_frames = s->tx_nav_status;
+        robot_get_snapshot(&s->robot, &snap);
+        if (snap.state != ROBOT_STATE_RUNNING) {
+            break;
+        }
+    }
+    r->slices = s->bg.slices - slices0;
+    r->slice_max = s->bg.slice_max;
+    r->slice_max_phase = s->bg.slice_max_phase;
+    r->late_max = s->bg.late_max;
+    r->plans = (uint8_t)((s->robot.nav.plans - plans0) & 31u);
+    r->escapes = s->robot.nav.escapes;
+
+    static char line[240];
+    char bx[13], by[13], bc[13], bw[13];
+    (void)fmt_format(line, sizeof line,
+                     "NAV mode=%s obstacles=%u state=%u reason=%u t_ms=%u x=%s y=%s min_clear_m=%s w_o=%s plans=%u "
+                     "escapes=%u slices=%u near_max=%u close_max=%u close_ticks=%u floor_ticks=%u nav_status=%u",
+                     mode_name(mode), (unsigned)snap.obstacle_count, (unsigned)snap.state,
+                     (unsigned)snap.unreachable_reason,
+                     (unsigned)t, fmt_fx(bx, snap.x_m), fmt_fx(by, snap.y_m), fmt_fx(bc, r->min_clear),
+                     fmt_fx(bw, snap.w_o), (unsigned)r->plans, (unsigned)r->escapes, (unsigned)r->slices,
+                     (unsigned)r->near_max, (unsigned)r->close_max, (unsigned)r->close_ticks,
+                     (unsigned)r->floor_ticks, (unsigned)(s->tx_nav_status - nav_frames0));
+    print(s, line);
+    if (s->io->counter_now != NULL) {
+        (void)fmt_format(line, sizeof line,
+                         "BENCHNAV mode=%s planner_ticks=%u planner_max=%u planner_mean=%u velocity_ticks=%u "
+                         "velocity_max=%u velocity_mean=%u navstatus_ticks=%u navstatus_max=%u slice_max=%u "
+                         "slice_phase=%s late_max=%u near_at_max=%u",
+                         mode_name(mode), (unsigned)r->planner.n, (unsigned)r->planner.max,
+                         (unsigned)stat_mean(&r->planner), (unsigned)r->velocity.n, (unsigned)r->velocity.max,
+                         (unsigned)stat_mean(&r->velocity), (unsigned)r->nav_status_tick.n,
+                         (unsigned)r->nav_status_tick.max, (unsigned)r->slice_max, phase_name(r->slice_max_phase),
+                         (unsigned)r->late_max, (unsigned)r->planner_max_near);
+        print(s, line);
+    }
+
+    if (snap.obstacle_count != SCENARIO_BENCH_OBSTACLES) {
+        fail(s, "nav: obstacle table not loaded");
+        return 1;
+    }
+    if (mode == MODE_PAPER) {
+        return 0; /* paper: only timed (its field need not find the way) */
+    }
+    if (snap.state != ROBOT_STATE_GOAL_REACHED) {
+        fail(s, "nav: goal not reached");
+        return 1;
+    }
+    if (r->plans == 0u || r->slices == 0u) {
+        fail(s, "nav: no guide plan was computed");
+        return 1;
+    }
+    if (r->min_clear < s->cfg.nav.margin_m) {
+        fail(s, "nav: body clearance below the floor");
+        return 1;
+    }
+    if (s->tx_nav_status == nav_frames0 || r->nav_status_tick.n == 0u) {
+        fail(s, "nav: no NavStatus frame");
+        return 1;
+    }
+    if (r->near_max < SCENARIO_BENCH_OBSTACLES || r->close_ticks == 0u || r->floor_ticks == 0u) {
+        fail(s, "nav: the scene did not load the sense range, the repulsion and the floor");
+        return 1;
+    }
+    return 0;
+}
+
+/* Where a robust/auto planner tick goes with the corridor loaded and the
+ * robot in its middle (all 32 obstacles within the sense range): the body
+ * clearance of every obstacle (nav_sense: obstacle_distance per near
+ * obstacle) and the clearance floor over them. */
+static void profile_nav(scenario_t *s)
+{
+    const scenario_io_t *io = s->io;
+    if (io->counter_now == NULL) {
+        return;
+    }
+    static nav_sense_t sense;
+    const fx_vec2_t mid = {FX_CONST(0.1), 0};
+    const uint32_t ov = s->bench.counter_overhead;
+    uint32_t c0 = io->counter_now(io->ctx);
+    nav_sense(&s->robot.obstacles, mid, s->cfg.nav.body_radius_m, &sense);
+    const uint32_t sense_cost = io->counter_now(io->ctx) - c0 - ov;
+    static nav_sense_t far;
+    const fx_vec2_t away_from_all = {0, FX_CONST(20.0)};
+    c0 = io->counter_now(io->ctx);
+    nav_sense(&s->robot.obstacles, away_from_all, s->cfg.nav.body_radius_m, &far);
+    const uint32_t far_cost = io->counter_now(io->ctx) - c0 - ov;
+    fx_unit_vec2_t away;
+    c0 = io->counter_now(io->ctx);
+    (void)obstacle_distance(&s->robot.obstacles.entry[0], mid, &away);
+    const uint32_t dist_cost = io->counter_now(io->ctx) - c0 - ov;
+    bool limited;
+    c0 = io->counter_now(io->ctx);
+    (void)nav_floor_speed(&sense, FX_CONST(0.4), FX_UNIT_ONE, 0, s->cfg.nav.margin_m, &limited);
+    const uint32_t floor_cost = io->counter_now(io->ctx) - c0 - ov;
+    static char line[160];
+    (void)fmt_format(line, sizeof line,
+                     "PROFILENAV near=%u nav_sense=%u per_near=%u nav_sense_none_near=%u obstacle_distance=%u "
+                     "nav_floor_speed=%u",
+                     (unsigned)sense.count, (unsigned)sense_cost,
+                     (unsigned)(sense_cost / (sense.count != 0u ? sense.count : 1u)), (unsigned)far_cost,
+                     (unsigned)dist_cost, (unsigned)floor_cost);
+    print(s, line);
+}
+
+/* ------------------------------------------------------------ guide plan cost */
+
+static void put_circle(obstacle_table_t *t, uint8_t i, int32_t x_mm, int32_t y_mm, int32_t r_mm)
+{
+    const obstacle_t o = {true, OBSTACLE_CIRCLE, (fx_t)(x_mm * 65536 / 1000), (fx_t)(y_mm * 65536 / 1000),
+                          (fx_t)(r_mm * 65536 / 1000), 0};
+    obstacle_table_set(t, i, &o);
+}
+
+static void put_box(obstacle_table_t *t, uint8_t i, int32_t x_mm, int32_t y_mm, int32_t hx_mm, int32_t hy_mm)
+{
+    const obstacle_t o = {true, OBSTACLE_BOX, (fx_t)(x_mm * 65536 / 1000), (fx_t)(y_mm * 65536 / 1000),
+                          (fx_t)(hx_mm * 65536 / 1000), (fx_t)(hy_mm * 65536 / 1000)};
+    obstacle_table_set(t, i, &o);
+}
+
+/*
+ * The guide plan's worst cases with 32 obstacles: clutter of small circles
+ * (r = 0.1 m) on a grid 1 m apart (their octagons stay apart at both
+ * levels, so every vertex is a valid node) between the start (0, 0) and a
+ * goal beyond it that is
+ *   ring_enclosed: inside a ring of 8 circles (r = 0.2 m, 0.55 m round it,
+ *                  gaps narrower than the body); 6 x 4 clutter;
+ *   ring_cup:      the same ring with its 3 far circles moved north of the
+ *                  clutter: the way in is round the back;
+ *   box_enclosed:  inside a square of 4 thin walls (1.3 m); 7 x 4 clutter;
+ *   box_cup:       the square with its far wall moved north of the clutter.
+ * An enclosed goal is clear of the floor (no early GOAL_IN_OBSTACLE): A*
+ * closes every reachable node at level 1 and again at level 2 before it
+ * reports GUIDE_NO_PATH; a cup makes it close most of them before it finds
+ * the way round.
+ */
+static const char *const plan_case_name[SCENARIO_PLAN_CASES] = {"ring_enclosed", "ring_cup", "box_enclosed",
+                                                                "box_cup"};
+
+static void clutter_job(guide_job_t *job, const nav_params_t *p, unsigned which)
+{
+    const bool ring = which < 2u, enclosed = which == 0u || which == 2u;
+    const int32_t cols = ring ? 6 : 7, goal_x = ring ? 7500 : 8500;
+    obstacle_table_clear(&job->table);
+    uint8_t n = 0u;
+    for (int32_t gx = 0; gx < cols; gx++) {
+        for (int32_t gy = 0; gy < 4; gy++) {
+            put_circle(&job->table, n++, 1000 + 1000 * gx, -1500 + 1000 * gy, 100);
+        }
+    }
+    if (ring) {
+        /* cos/sin of k * 45 degrees, times 550 mm */
+        static const int16_t rc[8][2] = {{550, 0}, {389, 389}, {0, 550}, {-389, 389},
+                                         {-550, 0}, {-389, -389}, {0, -550}, {389, -389}};
+        for (uint8_t k = 0u; k < 8u; k++) {
+            if (!enclosed && (k == 0u || k == 1u || k == 7u)) {
+                put_circle(&job->table, n++, 1500 + 2000 * (k == 7u ? 2 : (int32_t)k), 2600, 200);
+            } else {
+                put_circle(&job->table, n++, goal_x + rc[k][0], rc[k][1], 200);
+            }
+        }
+    } else {
+        put_box(&job->table, n++, goal_x, 600, 650, 50);   /* north */
+        put_box(&job->table, n++, goal_x, -600, 650, 50);  /* south */
+        put_box(&job->table, n++, goal_x - 600, 0, 50, 650); /* west, facing the start */
+        if (enclosed) {
+            put_box(&job->table, n++, goal_x + 600, 0, 50, 650);
+        } else {
+            put_box(&job->table, n++, 4500, 2600, 650, 50);
+        }
+    }
+    job->start.x = 0;
+    job->start.y = 0;
+    job->goal.x = (fx_t)(goal_x * 65536 / 1000);
+    job->goal.y = 0;
+    job->body_radius_m = p->body_radius_m;
+    job->margin_m = p->margin_m;
+    job->target_m = p->target_m;
+}
+
+/* One whole plan, slice by slice as robot_background runs it, each slice
+ * timed: total, count, the worst slice and the phase it was in. */
+static int phase_guide(scenario_t *s, unsigned which, scenario_plan_t *r)
+{
+    const scenario_io_t *io = s->io;
+    guide_job_t *job = &s->job;
+    guide_work_t *w = &s->work;
+    guide_result_t res = GUIDE_NO_PATH;
+    const bool enclosed = which == 0u || which == 2u;
+    clutter_job(job, &s->cfg.nav, which);
+    guide_start(job, w);
+    r->slices = 0u;
+    r->expansions = 0u;
+    r->total = 0u;
+    r->slice_max = 0u;
+    r->slice_max_phase = 0u;
+    for (;;) {
+        const uint8_t ph = w->phase;
+        const uint32_t t0 = io->counter_now != NULL ? io->counter_now(io->ctx) : 0u;
+        const bool done = guide_step(job, w, &s->path, &res);
+        if (io->counter_now != NULL) {
+            const uint32_t raw = io->counter_now(io->ctx) - t0;
+            const uint32_t cost = raw > s->bench.counter_overhead ? raw - s->bench.counter_overhead : 0u;
+            r->total += cost;
+            if (cost > r->slice_max) {
+                r->slice_max = cost;
+                r->slice_max_phase = ph;
+            }
+        }
+        r->slices++;
+        r->expansions += ph == GUIDE_PHASE_SEARCH ? 1u : 0u;
+        if (done) {
+            break;
+        }
+        if (r->slices > SCENARIO_PLAN_SLICE_LIMIT) {
+            fail(s, "guide plan did not finish");
+            return 1;
+        }
+    }
+    r->result = (uint8_t)res;
+    static char line[240];
+    const char *name = plan_case_name[which];
+    (void)fmt_format(line, sizeof line,
+                     "PLAN case=%s obstacles=%u result=%u slices=%u expansions=%u edge_tests=%u nodes=%u "
+                     "waypoints=%u level=%u",
+                     name, (unsigned)job->table.count, (unsigned)res, (unsigned)r->slices,
+                     (unsigned)r->expansions, (unsigned)w->edge_tests, (unsigned)w->n_nodes,
+                     res == GUIDE_OK ? (unsigned)s->path.count : 0u, res == GUIDE_OK ? (unsigned)s->path.level : 0u);
+    print(s, line);
+    if (io->counter_now != NULL) {
+        (void)fmt_format(line, sizeof line, "PLANCOST case=%s total=%u slices=%u slice_max=%u slice_max_phase=%s",
+                         name, (unsigned)r->total, (unsigned)r->slices, (unsigned)r->slice_max,
+                         phase_name(r->slice_max_phase));
+        print(s, line);
+    }
+    if (job->table.count != SCENARIO_BENCH_OBSTACLES) {
+        fail(s, "guide: obstacle table not loaded");
+        return 1;
+    }
+    if (enclosed ? res != GUIDE_NO_PATH : (res != GUIDE_OK || s->path.count < 2u)) {
+        fail(s, enclosed ? "guide: enclosed goal not reported as no path" : "guide: cup not planned round");
+        return 1;
+    }
+    return 0;
+}
+
 int scenario_run(scenario_t *s, const scenario_io_t *io)
 {
     s->io = io;
     s->tx_foreign = s->tx_status = s->tx_pose = s->tx_velocity = s->tx_health = s->tx_reject = 0u;
     s->tx_nav_status = 0u;
+    s->tx_info = 0u;
     s->last_reject_reason = 0u;
     s->last_status_state = 0u;
     s->heartbeat_counter = 0u;
+    s->bg.slices = s->bg.slice_max = s->bg.late_max = 0u;
+    s->bench.counter_overhead = 0u;
+    if (io->counter_now != NULL) {
+        const uint32_t a = io->counter_now(io->ctx);
+        s->bench.counter_overhead = io->counter_now(io->ctx) - a;
+    }
     can_ring_init(&s->rx);
     can_ring_init(&s->tx);
     robot_config_default(&s->cfg);
@@ -408,6 +816,19 @@ int scenario_run(scenario_t *s, const scenario_io_t *io)
     }
     if (phase_paper(s) != 0 || phase_bench(s) != 0) {
         return 1;
+    }
+    static const uint8_t modes[SCENARIO_NAV_MODES] = {MODE_PAPER, MODE_ROBUST, MODE_AUTO};
+    for (unsigned i = 0u; i < SCENARIO_NAV_MODES; i++) {
+        s->nav[i] = (scenario_nav_t){0};
+        if (phase_nav(s, modes[i], &s->nav[i]) != 0) {
+            return 1;
+        }
+    }
+    profile_nav(s);
+    for (unsigned i = 0u; i < SCENARIO_PLAN_CASES; i++) {
+        if (phase_guide(s, i, &s->plan[i]) != 0) {
+            return 1;
+        }
     }
     print(s, "RESULT PASS");
     return 0;

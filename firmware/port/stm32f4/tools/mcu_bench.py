@@ -1,19 +1,36 @@
 #!/usr/bin/env python3
 """make bench step of the STM32F4 port: writes build/bench/mcu.part.json.
 
+Each row: name, value, unit and, where the issue sets one, budget.
+
 - flash_bytes, ram_bytes: of the real image (swipenav.elf): flash = vector
   table + code + constants + .data initialisers; RAM = stack reservation +
   .data + .bss (nothing is allocated at run time).
 - worst_stack_bytes: static worst case from the -fstack-usage /
-  -fcallgraph-info data (stack_usage.py), main path plus nested interrupts.
-- thumb2_instructions_per_planner_tick_32_obstacles,
-  thumb2_instructions_per_velocity_tick: the worst robot_tick() of the QEMU
-  image's bench phase (32 obstacles loaded, 1000 ticks) in instructions,
-  counted by QEMU with -icount shift=0 (one instruction = one virtual ns,
-  read from TIM2). QEMU is not cycle accurate: these are instructions, not
-  cycles; on the Cortex-M4 with 5 flash wait states behind the ART
-  accelerator a cycle count is somewhat higher.
-  Targets: 8,400 (5 % of 168 MHz per 1 ms) and 1,700.
+  -fcallgraph-info data (stack_usage.py), main path plus nested interrupts
+  (budget: the stack reservation); worst_stack_{tick,background}_bytes: the
+  main path through robot_tick() and through robot_background() (the guide
+  plan's slices).
+- Tick cost, in instructions counted by QEMU with -icount shift=0 (one
+  instruction = one virtual ns, read from TIM2) around robot_tick(); QEMU
+  is not cycle accurate: these are instructions, not cycles (on the
+  Cortex-M4 with flash wait states behind the ART accelerator a cycle count
+  is somewhat higher). Budgets: 8,400 per 1 ms tick (5 % of 168 MHz) and
+  1,700 per velocity-loop tick.
+    thumb2_instructions_per_{planner,velocity}_tick_32_obstacles: paper mode,
+      32 obstacles 2 m off the path (none within the sense range);
+    thumb2_instructions_per_{planner,velocity,navstatus}_tick_32_near_<mode>:
+      paper / robust / auto in a corridor of 32 obstacles, all within the
+      sense range (1 m) at once, repulsion and clearance floor active;
+      navstatus: the velocity ticks that also sent a NavStatus frame.
+- guide_plan_*: the guide planner's worst case with 32 obstacles (the
+  costliest of the scenario's cases: enclosed goals, cups), planned slice by
+  slice as robot_background() runs it: total instructions, slices, worst
+  slice (budget: 1 ms of 168 MHz minus the worst tick, so a slice that
+  starts at the end of a millisecond delays the next tick but never drops
+  one); guide_plans_per_second_168mhz_estimate: how many such plans the main
+  loop sustains beside the 1 kHz tick, assuming 1 instruction ~ 1 cycle and
+  taking out the worst tick load (an estimate, not a measurement).
 
 usage: mcu_bench.py --elf ELF --obj-dir DIR --qemu-elf ELF [--qemu BIN] --out JSON
 Exit status 0, 1 when a measurement failed, 2 on bad usage.
@@ -33,42 +50,148 @@ import stack_usage  # noqa: E402
 
 log = logging.getLogger("mcu_bench")
 
+CPU_HZ = 168_000_000
+TICK_BUDGET = 8400          # instructions per 1 ms tick (5 % of 168 MHz)
+VELOCITY_BUDGET = 1700      # instructions per velocity-loop-only tick
+MS_CYCLES = CPU_HZ // 1000
 BUDGETS = {
     "flash_bytes": 48 * 1024,
     "ram_bytes": 16 * 1024,
-    "thumb2_instructions_per_planner_tick_32_obstacles": 8400,
-    "thumb2_instructions_per_velocity_tick": 1700,
+    "thumb2_instructions_per_planner_tick_32_obstacles": TICK_BUDGET,
+    "thumb2_instructions_per_velocity_tick": VELOCITY_BUDGET,
 }
 INSTR_UNIT = "instructions (QEMU -icount)"
+MODES = ("paper", "robust", "auto")
+
+
+def _row(name: str, value: float, unit: str, budget: float | None = None) -> dict:
+    row: dict = {"name": name, "value": value, "unit": unit}
+    if budget is not None:
+        row["budget"] = budget
+    return row
+
+
+def background_per_ms(planner_tick: int, velocity_tick: int, divider: int = 10) -> float:
+    """Cycles per millisecond left to the background at CPU_HZ beside the
+    1 kHz tick (one planner tick every divider ticks, velocity ticks
+    between), 1 instruction ~ 1 cycle."""
+    if divider <= 0:
+        raise fwtools.ToolError(f"bad planner divider {divider}")
+    return MS_CYCLES - (planner_tick + (divider - 1) * velocity_tick) / divider
+
+
+def plans_per_second(plan_instructions: int, planner_tick: int, velocity_tick: int,
+                     divider: int = 10) -> float:
+    """Plans per second the main loop sustains beside the 1 kHz tick."""
+    if plan_instructions <= 0:
+        raise fwtools.ToolError(f"bad plan cost {plan_instructions}")
+    return 1000.0 * background_per_ms(planner_tick, velocity_tick, divider) / plan_instructions
+
+
+def rows_from_run(run: run_qemu.QemuRun) -> list[dict]:
+    """The tick and plan rows of one QEMU run (raises ToolError when a line is missing)."""
+    try:
+        b = run.fields("BENCH")
+        if int(b["obstacles"]) != 32:
+            raise fwtools.ToolError(f"bench ran with {b['obstacles']} obstacles, expected 32")
+        divider = int(b["divider"])
+        rows = [
+            _row("thumb2_instructions_per_planner_tick_32_obstacles", int(b["planner_max"]), INSTR_UNIT,
+                 TICK_BUDGET),
+            _row("thumb2_instructions_per_velocity_tick", int(b["velocity_max"]), INSTR_UNIT, VELOCITY_BUDGET),
+            _row("thumb2_instructions_per_planner_tick_32_obstacles_mean", int(b["planner_mean"]), INSTR_UNIT),
+            _row("thumb2_instructions_per_velocity_tick_mean", int(b["velocity_mean"]), INSTR_UNIT),
+            _row("thumb2_instructions_planner_direction_32_obstacles",
+                 int(run.fields("PROFILE")["planner_direction_32"]), INSTR_UNIT),
+        ]
+        nav = run.records("NAV", "mode")
+        bench = run.records("BENCHNAV", "mode")
+        worst_planner = worst_velocity = 0
+        for mode in MODES:
+            if int(nav[mode]["obstacles"]) != 32 or int(nav[mode]["near_max"]) != 32:
+                raise fwtools.ToolError(f"{mode} corridor run without 32 obstacles in the sense range")
+            m = {k: int(v) for k, v in bench[mode].items() if v.isdigit()}
+            worst_planner = max(worst_planner, m["planner_max"])
+            worst_velocity = max(worst_velocity, m["velocity_max"])
+            rows += [
+                _row(f"thumb2_instructions_per_planner_tick_32_near_{mode}", m["planner_max"], INSTR_UNIT,
+                     TICK_BUDGET),
+                _row(f"thumb2_instructions_per_planner_tick_32_near_{mode}_mean", m["planner_mean"], INSTR_UNIT),
+                _row(f"thumb2_instructions_per_velocity_tick_32_near_{mode}", m["velocity_max"], INSTR_UNIT,
+                     VELOCITY_BUDGET),
+                _row(f"thumb2_instructions_per_velocity_tick_32_near_{mode}_mean", m["velocity_mean"],
+                     INSTR_UNIT),
+                _row(f"thumb2_instructions_per_navstatus_tick_32_near_{mode}", m["navstatus_max"], INSTR_UNIT,
+                     VELOCITY_BUDGET),
+            ]
+        pn = {k: int(v) for k, v in run.fields("PROFILENAV").items()}
+        rows += [
+            _row("thumb2_instructions_nav_sense_32_near", pn["nav_sense"], INSTR_UNIT),
+            _row("thumb2_instructions_nav_sense_per_near_obstacle", pn["per_near"], INSTR_UNIT),
+            _row("thumb2_instructions_nav_floor_speed_32_near", pn["nav_floor_speed"], INSTR_UNIT),
+        ]
+        # the guide plan: its slices in closed loop (corridor) and its worst case
+        slice_budget = MS_CYCLES - max(worst_planner, TICK_BUDGET)
+        closed = max((int(bench[m]["slice_max"]) for m in ("robust", "auto")))
+        late = max((int(bench[m]["late_max"]) for m in ("robust", "auto")))
+        rows += [
+            _row("guide_slice_max_corridor_closed_loop", closed, INSTR_UNIT, slice_budget),
+            _row("guide_next_tick_late_max_corridor", late, INSTR_UNIT),
+        ]
+        costs = run.records("PLANCOST", "case")
+        plans = run.records("PLAN", "case")
+        if not costs:
+            raise fwtools.ToolError("no PLANCOST line")
+        for case, c in sorted(costs.items()):
+            rows.append(_row(f"guide_plan_{case}_instructions", int(c["total"]), INSTR_UNIT))
+        worst_case = max(costs, key=lambda k: int(costs[k]["total"]))
+        w = costs[worst_case]
+        total, slices = int(w["total"]), int(w["slices"])
+        worst_slice = max(int(c["slice_max"]) for c in costs.values())
+        rate = plans_per_second(total, worst_planner, worst_velocity, divider)
+        worst = _row("guide_plan_worst_instructions", total, INSTR_UNIT)
+        worst.update({"case": worst_case, "expansions": int(plans[worst_case]["expansions"]),
+                      "result": int(plans[worst_case]["result"])})
+        rows += [
+            worst,
+            _row("guide_plan_worst_slices", slices, "slices"),
+            _row("guide_plan_worst_slice_instructions", worst_slice, INSTR_UNIT, slice_budget),
+            _row("guide_plan_worst_latency_ms_168mhz_estimate", round(1000.0 / rate, 1),
+                 "ms (estimate: 168 MHz, 1 instruction ~ 1 cycle, slices between the worst ticks)"),
+            _row("guide_plans_per_second_168mhz_estimate", round(rate, 1),
+                 "plans/s (estimate: 168 MHz, 1 instruction ~ 1 cycle, beside the worst 1 kHz tick load)"),
+        ]
+    except (KeyError, ValueError) as exc:
+        raise fwtools.ToolError(f"unexpected QEMU output ({exc}); BENCH line {run.lines.get('BENCH')!r}") from exc
+    return rows
 
 
 def measure(elf: Path, obj_dir: Path, qemu_elf: Path, qemu: str, timeout: float) -> list[dict]:
     flash, ram = fwtools.memory_use(elf)
     stack = stack_usage.analyse(elf, obj_dir, list(stack_usage.DEFAULT_INDIRECT),
                                 list(stack_usage.DEFAULT_ISRS))
+    syms = fwtools.symbols(elf)
+    reserved = syms["_estack"].addr - syms["_sstack"].addr
+    via = {c["function"]: c["bytes"] for c in stack["main_callees"]}
     run = run_qemu.run_qemu(qemu, qemu_elf, timeout)
     problems = run_qemu.check(run, None)
     if problems:
         raise fwtools.ToolError("QEMU run failed: " + "; ".join(problems))
-    b = run.fields("BENCH")
     try:
-        if int(b["obstacles"]) != 32:
-            raise fwtools.ToolError(f"bench ran with {b['obstacles']} obstacles, expected 32")
-        rows = [
-            ("flash_bytes", flash, "bytes"),
-            ("ram_bytes", ram, "bytes"),
-            ("worst_stack_bytes", stack["worst_stack_bytes"], "bytes"),
-            ("thumb2_instructions_per_planner_tick_32_obstacles", int(b["planner_max"]), INSTR_UNIT),
-            ("thumb2_instructions_per_velocity_tick", int(b["velocity_max"]), INSTR_UNIT),
-            ("thumb2_instructions_per_planner_tick_32_obstacles_mean", int(b["planner_mean"]), INSTR_UNIT),
-            ("thumb2_instructions_per_velocity_tick_mean", int(b["velocity_mean"]), INSTR_UNIT),
-            ("thumb2_instructions_planner_direction_32_obstacles",
-             int(run.fields("PROFILE")["planner_direction_32"]), INSTR_UNIT),
-            ("qemu_stack_high_water_bytes", int(run.fields("STACK")["high_water_bytes"]), "bytes"),
-        ]
+        qemu_stack = int(run.fields("STACK")["high_water_bytes"])
     except (KeyError, ValueError) as exc:
-        raise fwtools.ToolError(f"unexpected BENCH line {run.lines.get('BENCH')!r}: {exc}") from exc
-    return [{"name": n, "value": v, "unit": u} for n, v, u in rows]
+        raise fwtools.ToolError(f"no STACK line: {exc}") from exc
+    rows = [
+        _row("flash_bytes", flash, "bytes", BUDGETS["flash_bytes"]),
+        _row("ram_bytes", ram, "bytes", BUDGETS["ram_bytes"]),
+        _row("worst_stack_bytes", stack["worst_stack_bytes"], "bytes", reserved),
+        _row("worst_stack_tick_bytes", via.get("robot_tick", 0), "bytes (Reset_Handler -> main -> robot_tick)"),
+        _row("worst_stack_background_bytes", via.get("robot_background", 0),
+             "bytes (Reset_Handler -> main -> robot_background)"),
+    ]
+    rows += rows_from_run(run)
+    rows.append(_row("qemu_stack_high_water_bytes", qemu_stack, "bytes"))
+    return rows
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -94,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(rows, indent=2) + "\n")
     for r in rows:
-        budget = BUDGETS.get(r["name"])
+        budget = r.get("budget")
         verdict = "" if budget is None else (f"  (budget {budget}: {'ok' if r['value'] <= budget else 'OVER'})")
         log.info("%s = %s %s%s", r["name"], r["value"], r["unit"], verdict)
     return 0

@@ -10,10 +10,12 @@ straight to the next timer event, so the run is deterministic and fast.
 The image ends itself through semihosting SYS_EXIT (0 = pass); QEMU is
 killed after --timeout seconds regardless.
 
-Checks: a RESULT PASS line, the SCENARIO/FRAMES/BENCH lines present, and
-with --native the SCENARIO and FRAMES lines equal to those of the same
-scenario compiled natively (the Thumb-2 core computes what the x86-64 core
-computes, bit for bit).
+Checks: a RESULT PASS line, every expected line present (REQUIRED_TAGS),
+and with --native every SCENARIO, FRAMES, NAV and PLAN line (the paper run,
+the corridor runs of paper/robust/auto, the guide plans) equal, in order,
+to those of the same scenario compiled natively (the Thumb-2 core computes
+what the x86-64 core computes, bit for bit). The lines with instruction
+counts (BENCH*, PROFILE*, PLANCOST) exist only in the QEMU run.
 
 Exit status: 0 pass, 1 a check failed, 2 bad usage or missing program.
 """
@@ -30,15 +32,39 @@ from pathlib import Path
 log = logging.getLogger("run_qemu")
 
 
+REQUIRED_TAGS = ("CALIB", "SCENARIO", "FRAMES", "BENCH", "PROFILE", "NAV", "BENCHNAV", "PROFILENAV",
+                 "PLAN", "PLANCOST", "STACK")
+# Lines that must be bit-identical between the Thumb-2 and the native build.
+COMPARED_TAGS = ("SCENARIO", "FRAMES", "NAV", "PLAN")
+
+
+def _fields(line: str) -> dict[str, str]:
+    return dict(re.findall(r"(\w+)=(\S+)", line))
+
+
 @dataclass
 class QemuRun:
     exit_code: int
     output: str
-    lines: dict[str, str] = field(default_factory=dict)  # first word -> whole line
+    lines: dict[str, str] = field(default_factory=dict)  # first word -> whole line (first one)
 
     def fields(self, tag: str) -> dict[str, str]:
-        """key=value pairs of the line starting with tag."""
-        return dict(re.findall(r"(\w+)=(\S+)", self.lines.get(tag, "")))
+        """key=value pairs of the (first) line starting with tag."""
+        return _fields(self.lines.get(tag, ""))
+
+    def lines_with(self, tag: str) -> list[str]:
+        """Every line starting with tag, in order."""
+        return [raw.strip() for raw in self.output.replace("\r", "").splitlines()
+                if raw.split()[:1] == [tag]]
+
+    def records(self, tag: str, key: str) -> dict[str, dict[str, str]]:
+        """The key=value pairs of every tag line, by the value of key (mode=, case=)."""
+        out: dict[str, dict[str, str]] = {}
+        for line in self.lines_with(tag):
+            f = _fields(line)
+            if key in f:
+                out[f[key]] = f
+        return out
 
 
 def parse_lines(text: str) -> dict[str, str]:
@@ -74,21 +100,29 @@ def run_qemu(qemu: str, elf: Path, timeout_s: float) -> QemuRun:
     return QemuRun(proc.returncode, out, parse_lines(out))
 
 
-def check(run: QemuRun, native_lines: dict[str, str] | None) -> list[str]:
+def run_native(program: Path, timeout_s: float) -> QemuRun:
+    """The scenario compiled natively (tests/c/port_stm32f4/scenario_native.c)."""
+    res = subprocess.run([str(program)], capture_output=True, text=True, timeout=timeout_s)
+    return QemuRun(res.returncode, res.stdout, parse_lines(res.stdout))
+
+
+def check(run: QemuRun, native: QemuRun | None) -> list[str]:
     problems: list[str] = []
     if run.exit_code != 0:
         problems.append(f"QEMU exit status {run.exit_code} (semihosting exit 0 means pass)")
     result = run.lines.get("RESULT", "")
     if result != "RESULT PASS":
         problems.append(f"no RESULT PASS line (got {result!r})")
-    for tag in ("CALIB", "SCENARIO", "FRAMES", "BENCH", "PROFILE", "STACK"):
+    for tag in REQUIRED_TAGS:
         if tag not in run.lines:
             problems.append(f"no {tag} line in the output")
-    if native_lines is not None:
-        for tag in ("SCENARIO", "FRAMES"):
-            if run.lines.get(tag) != native_lines.get(tag):
-                problems.append(f"{tag} differs from the native build:\n  qemu:   {run.lines.get(tag)}\n"
-                                f"  native: {native_lines.get(tag)}")
+    if native is not None:
+        if native.lines.get("RESULT") != "RESULT PASS":
+            problems.append(f"the native build did not pass (got {native.lines.get('RESULT')!r})")
+        for tag in COMPARED_TAGS:
+            q, n = run.lines_with(tag), native.lines_with(tag)
+            if q != n:
+                problems.append(f"{tag} lines differ from the native build:\n  qemu:   {q}\n  native: {n}")
     return problems
 
 
@@ -109,23 +143,22 @@ def main(argv: list[str] | None = None) -> int:
     if args.timeout <= 0:
         log.error("--timeout must be a positive number of seconds, got %s", args.timeout)
         return 2
-    native_lines = None
+    native = None
     if args.native is not None:
         if not args.native.is_file():
             log.error("no such program: %s", args.native)
             return 2
-        nat = subprocess.run([str(args.native)], capture_output=True, text=True, timeout=args.timeout)
-        native_lines = parse_lines(nat.stdout)
+        native = run_native(args.native, args.timeout)
     run = run_qemu(args.qemu, args.elf, args.timeout)
     if args.log is not None:
         args.log.parent.mkdir(parents=True, exist_ok=True)
         args.log.write_text(run.output)
     sys.stdout.write(run.output.replace("\r", ""))
-    problems = check(run, native_lines)
+    problems = check(run, native)
     for p in problems:
         log.error("%s", p)
     if not problems:
-        log.info("QEMU boot test passed%s", " (matches the native build)" if native_lines else "")
+        log.info("QEMU boot test passed%s", " (matches the native build)" if native else "")
     return 1 if problems else 0
 
 

@@ -12,6 +12,10 @@ all objects and walks them from every entry point:
   (26 words with the FPU context, + 4 bytes of alignment padding);
 - HardFault, which can preempt all of them.
 
+It also reports, below main, the deepest chain through each of
+MAIN_CALLEES: the 1 ms tick (robot_tick) and the background slices of a
+guide plan (robot_background), so the plan's stack is seen to be covered.
+
 Library functions (newlib-nano's memcpy/memset, libgcc's 64-bit division)
 have no .ci: their frame and calls are read from the image's disassembly
 (push/stmdb/vpush/sub sp). Indirect calls (the core's robot_hal_t callbacks)
@@ -39,6 +43,7 @@ log = logging.getLogger("stack_usage")
 EXCEPTION_FRAME_BYTES = 26 * 4 + 4   # FP extended frame + alignment (ARMv7-M B1.5.7)
 DEFAULT_ISRS = ("CAN1_RX0_IRQHandler", "CAN1_SCE_IRQHandler", "CAN1_TX_IRQHandler", "SysTick_Handler")
 DEFAULT_INDIRECT = ("hal_can_send", "hal_motor", "hal_encoders")
+MAIN_CALLEES = ("robot_tick", "robot_background")
 
 NODE_RE = re.compile(r'node: \{ title: "([^"]+)" label: "([^"]*)"')
 EDGE_RE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
@@ -190,6 +195,18 @@ def analyse(elf: Path, obj_dir: Path, indirect: list[str], isrs: list[str]) -> d
     graph = CallGraph(global_funcs, local_funcs, parse_disassembly(fwtools.disassembly(elf)),
                       image_funcs, [i for i in indirect if i in image_funcs])
     main_b, main_p = graph.worst("Reset_Handler")
+    # The main loop's own work, each below Reset_Handler -> main: the 1 ms
+    # tick and the background slices (guide plan) that run between ticks.
+    callees = []
+    reset_f, main_f = graph.resolve("Reset_Handler"), graph.resolve("main")
+    for fn in MAIN_CALLEES:
+        if fn not in image_funcs or reset_f is None or main_f is None:
+            continue
+        if not any(c.split(":", 1)[-1] == fn for c in main_f.calls):
+            raise StackError(f"main does not call {fn} in the call graph: its stack is not covered")
+        b, p = graph.worst(fn)
+        callees.append({"function": fn, "bytes": reset_f.frame + main_f.frame + b,
+                        "path": [f"Reset_Handler({reset_f.frame})", f"main({main_f.frame})"] + p})
     isr_rows = []
     for isr in isrs:
         if isr in image_funcs:
@@ -197,7 +214,7 @@ def analyse(elf: Path, obj_dir: Path, indirect: list[str], isrs: list[str]) -> d
             isr_rows.append({"handler": isr, "bytes": b + EXCEPTION_FRAME_BYTES, "path": p})
     fault_b, fault_p = graph.worst("HardFault_Handler")
     total = main_b + sum(r["bytes"] for r in isr_rows) + fault_b + EXCEPTION_FRAME_BYTES
-    return {"worst_stack_bytes": total, "main_bytes": main_b, "main_path": main_p,
+    return {"worst_stack_bytes": total, "main_bytes": main_b, "main_path": main_p, "main_callees": callees,
             "interrupts": isr_rows, "hardfault_bytes": fault_b + EXCEPTION_FRAME_BYTES,
             "hardfault_path": fault_p, "exception_frame_bytes": EXCEPTION_FRAME_BYTES}
 
@@ -229,6 +246,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"worst-case stack {res['worst_stack_bytes']} bytes = main {res['main_bytes']}"
               f" + interrupts {[r['bytes'] for r in res['interrupts']]} + hard fault {res['hardfault_bytes']}")
         print("main path: " + " -> ".join(res["main_path"]))
+        for c in res["main_callees"]:
+            print(f"  via {c['function']}: {c['bytes']} bytes: " + " -> ".join(c["path"]))
         for r in res["interrupts"]:
             print(f"{r['handler']}: " + " -> ".join(r["path"]))
     return 0
