@@ -67,6 +67,12 @@ int candump_parse_line(const char *line, candump_record_t *out, char *err, size_
         return -1;
     }
     ++p;
+    /* the time in nanoseconds must fit int64_t (found by tests/fuzz) */
+    if (sec > CANDUMP_SECONDS_MAX) {
+        snprintf(err, err_len, "timestamp seconds above %lld (nanoseconds must fit 64 bits)",
+                 (long long)CANDUMP_SECONDS_MAX);
+        return -1;
+    }
     for (; nfrac < 9; ++nfrac) frac_ns *= 10;
     out->t_ns = sec * 1000000000 + frac_ns;
 

@@ -6,9 +6,9 @@
  *
  * Supported: classic CAN 2.0A data frames: a 3-hex-digit standard id
  * (<= 7FF), '#', 0..8 data bytes as an even number of hex digits. A
- * timestamp has 1..9 fraction digits (kept in nanoseconds). Extended
- * (8-digit) ids, error frames, remote frames (#R) and CAN FD frames (##) are
- * rejected as unsupported. Blank lines are skipped. Written lines use six
+ * timestamp has 1..9 fraction digits (kept in nanoseconds) and at most
+ * CANDUMP_SECONDS_MAX seconds. Extended (8-digit) ids, error frames, remote
+ * frames (#R) and CAN FD frames (##) are rejected as unsupported. Blank lines are skipped. Written lines use six
  * fraction digits and upper-case hex, like candump.
  */
 #ifndef SWIPENAV_SIM_CANDUMP_H
@@ -22,6 +22,8 @@
 #include "hal.h"
 
 #define CANDUMP_LINE_MAX 256
+/* Largest timestamp seconds: t_ns = seconds * 1e9 + fraction fits int64_t. */
+#define CANDUMP_SECONDS_MAX INT64_C(9223372035)
 #define CANDUMP_IFNAME_MAX 16
 
 typedef struct {

@@ -284,8 +284,10 @@ int sil_scenario_load(const conf_t *conf, plant_params_t *plant, sil_scenario_t 
         sc->settle_s = e->value;
     }
     if ((e = conf_get(conf, "log_t0")) != NULL) {
-        if (!(e->value >= 0.0 && e->value < 1e12)) {
-            conf_error(conf, e, err, err_len, "log_t0 must be 0 <= t0 < 1e12 s, got %g", e->value);
+        /* the SIL adds it to sim times of up to 1e6 s in int64 nanoseconds
+         * (an overflow above 9.2e9 s, found by tests/fuzz) */
+        if (!(e->value >= 0.0 && e->value < 9.2e9)) {
+            conf_error(conf, e, err, err_len, "log_t0 must be 0 <= t0 < 9.2e9 s, got %g", e->value);
             return -1;
         }
         /* to the microsecond: exact for candump's 6-digit stamps */

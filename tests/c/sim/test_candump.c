@@ -45,6 +45,8 @@ static void test_parses_a_standard_data_frame(void **state)
 
     assert_int_equal(candump_parse_line("(2.000000001) can0 001#FF", &r, err, sizeof err), 1);
     assert_true(r.t_ns == 2000000001);
+    assert_int_equal(candump_parse_line("(9223372035.999999999) can0 001#", &r, err, sizeof err), 1);
+    assert_true(r.t_ns == INT64_C(9223372035999999999));
 }
 
 static void test_blank_lines_are_skipped(void **state)
@@ -75,6 +77,9 @@ static void test_rejects_malformed_and_unsupported_frames(void **state)
     expect_reject("(1) can0 123#00", "timestamp must be");
     expect_reject("(1.) can0 123#00", "timestamp must be");
     expect_reject("(1.0000000001) can0 123#00", "more than 9 fraction digits");
+    /* seconds * 1e9 must fit int64_t (an overflow, found by tests/fuzz) */
+    expect_reject("(9223372036.0) can0 123#00", "timestamp seconds above 9223372035");
+    expect_reject("(999999999999.999999) can0 123#00", "timestamp seconds above 9223372035");
     expect_reject("(1.0 can0 123#00", "timestamp must be");
     expect_reject("(1.0)can0 123#00", "expected a space");
     expect_reject("(1.0) can0", "expected a frame");

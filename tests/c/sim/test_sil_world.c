@@ -282,6 +282,8 @@ static void test_sil_scenario_file_keys_and_errors(void **state)
     EXPECT_SCEN_ERROR("duration_s = 1\nstop_at_goal = 2\n", "s.conf:2: stop_at_goal must be 0 or 1");
     EXPECT_SCEN_ERROR("duration_s = 1\nsettle_s = -1\n", "s.conf:2: settle_s must be");
     EXPECT_SCEN_ERROR("duration_s = 1\nlog_t0 = -5\n", "s.conf:2: log_t0 must be");
+    /* log_t0 in ns plus the run must fit int64 (was < 1e12 s: an overflow, found by tests/fuzz) */
+    EXPECT_SCEN_ERROR("duration_s = 1\nlog_t0 = 17000000031.45206\n", "s.conf:2: log_t0 must be 0 <= t0 < 9.2e9 s");
     EXPECT_SCEN_ERROR("duration_s = 1\nstart_y_m = 40000\n", "s.conf:2: start_y_m must be within");
     EXPECT_SCEN_ERROR("duration_s = 1\nplant.mass_kg = 0\n", "s.conf:2: plant.mass_kg must be a number > 0");
     EXPECT_SCEN_ERROR("duration_s = 1\nplant.colour = 3\n", "s.conf:2: unknown plant key 'plant.colour'");
