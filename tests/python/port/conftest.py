@@ -1,6 +1,7 @@
 """Shared fixtures of the STM32F4 port's tests: build the two images (and the
 native twin of the QEMU scenario) once per session through make, so the tests
-check exactly what `make firmware` / `make firmware-qemu` produce."""
+check exactly what `make firmware` / `make firmware-qemu` produce, and boot
+the QEMU image once."""
 from __future__ import annotations
 
 import shutil
@@ -26,6 +27,9 @@ def _need(tool: str) -> None:
         pytest.fail(f"{tool} is not installed (tools/debian-packages.txt, make setup)")
 
 
+QEMU_TIMEOUT_S = 60.0
+
+
 @pytest.fixture(scope="session")
 def images() -> dict[str, Path]:
     _need("arm-none-eabi-gcc")
@@ -33,3 +37,10 @@ def images() -> dict[str, Path]:
                          capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, f"make failed:\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}"
     return {"real": FW_ELF, "qemu": FWQ_ELF, "native": NATIVE_SCENARIO}
+
+
+@pytest.fixture(scope="session")
+def qemu_run(images):
+    """One boot of the QEMU image for the whole session (its scenario takes a few seconds)."""
+    import run_qemu
+    return run_qemu.run_qemu("qemu-system-arm", images["qemu"], QEMU_TIMEOUT_S)

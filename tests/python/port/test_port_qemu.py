@@ -9,19 +9,11 @@ import pytest
 import run_qemu
 import stack_usage
 
-QEMU_TIMEOUT_S = 30.0
-
-
 @pytest.fixture(scope="module")
-def qemu_run(images) -> run_qemu.QemuRun:
-    return run_qemu.run_qemu("qemu-system-arm", images["qemu"], QEMU_TIMEOUT_S)
-
-
-@pytest.fixture(scope="module")
-def native_lines(images) -> dict[str, str]:
-    res = subprocess.run([str(images["native"])], capture_output=True, text=True, timeout=60)
-    assert res.returncode == 0, res.stdout + res.stderr
-    return run_qemu.parse_lines(res.stdout)
+def native_run(images) -> run_qemu.QemuRun:
+    run = run_qemu.run_native(images["native"], 60)
+    assert run.exit_code == 0, run.output
+    return run
 
 
 def test_port_qemu_image_boots_runs_the_scenario_and_exits_with_pass(qemu_run):
@@ -34,13 +26,21 @@ def test_port_qemu_image_boots_runs_the_scenario_and_exits_with_pass(qemu_run):
     assert float(s["min_clear_m"]) > 0.0
 
 
-def test_port_thumb2_core_computes_bit_for_bit_what_the_native_core_computes(qemu_run, native_lines):
-    for tag in ("SCENARIO", "FRAMES"):
-        assert qemu_run.lines[tag] == native_lines[tag]
-    assert native_lines["RESULT"] == "RESULT PASS"
-    assert run_qemu.check(qemu_run, native_lines) == []
-    changed = dict(native_lines, SCENARIO=native_lines["SCENARIO"] + " x")
-    assert run_qemu.check(qemu_run, changed)  # a difference is noticed
+def test_port_thumb2_core_computes_bit_for_bit_what_the_native_core_computes(qemu_run, native_run):
+    for tag in run_qemu.COMPARED_TAGS:
+        assert qemu_run.lines_with(tag) == native_run.lines_with(tag), tag
+    # the paper run, three corridor runs and every guide plan case are compared
+    assert len(native_run.lines_with("NAV")) == 3
+    assert len(native_run.lines_with("PLAN")) == 4
+    assert native_run.lines["RESULT"] == "RESULT PASS"
+    assert run_qemu.check(qemu_run, native_run) == []
+    # a difference in any compared line, not only the first of its tag, is noticed
+    last_plan = native_run.lines_with("PLAN")[-1]
+    changed = run_qemu.QemuRun(0, native_run.output.replace(last_plan, last_plan + " x"),
+                               native_run.lines)
+    assert any("PLAN lines differ" in p for p in run_qemu.check(qemu_run, changed))
+    # the native build prints no instruction counts
+    assert not native_run.lines_with("BENCHNAV") and not native_run.lines_with("PLANCOST")
 
 
 def test_port_qemu_tim2_counts_exactly_one_per_instruction(qemu_run):
@@ -61,6 +61,62 @@ def test_port_tick_cost_is_measured_with_32_obstacles(qemu_run):
     p = {k: int(v) for k, v in qemu_run.fields("PROFILE").items()}
     assert b["planner_mean"] // 2 < p["planner_direction_32"] < b["planner_max"]
     assert 0 < p["follower_step"] < b["velocity_mean"]
+
+
+def test_port_robust_and_auto_reach_the_goal_through_the_corridor_with_all_32_obstacles_near(qemu_run):
+    nav = qemu_run.records("NAV", "mode")
+    assert set(nav) == {"paper", "robust", "auto"}
+    for mode in ("robust", "auto"):
+        n = {k: v for k, v in nav[mode].items()}
+        assert n["obstacles"] == "32" and n["state"] == "2", n  # goal_reached
+        assert abs(float(n["x"]) - 3.0) < 0.05 and abs(float(n["y"])) < 0.05
+        assert int(n["plans"]) >= 1 and int(n["slices"]) > 0 and n["escapes"] == "0"
+        # the scene loads what the tick cost depends on: every obstacle in
+        # the sense range, some closer than the target (repulsion), the floor
+        assert int(n["near_max"]) == 32 and int(n["close_max"]) > 0 and int(n["floor_ticks"]) > 0
+        # 0.07 m of clearance each side: below c* = 0.10, above the floor m = 0.05
+        assert 0.05 <= float(n["min_clear_m"]) < 0.10
+        assert int(n["nav_status"]) > 0
+
+
+def test_port_tick_cost_of_every_mode_is_measured_in_the_corridor(qemu_run):
+    bench = {m: {k: int(v) for k, v in f.items() if v.isdigit()}
+             for m, f in qemu_run.records("BENCHNAV", "mode").items()}
+    assert set(bench) == {"paper", "robust", "auto"}
+    prof = {k: int(v) for k, v in qemu_run.fields("PROFILENAV").items()}
+    assert prof["near"] == 32 and prof["per_near"] * 32 <= prof["nav_sense"] < prof["per_near"] * 33
+    assert prof["nav_sense_none_near"] < prof["nav_sense"] // 4  # far obstacles cost a box test only
+    paper_gradient = int(qemu_run.fields("PROFILE")["planner_direction_32"])
+    for mode, b in bench.items():
+        # one planner tick in ten; the run ends on any tick
+        assert b["planner_ticks"] > 0 and abs(b["velocity_ticks"] - 9 * b["planner_ticks"]) <= 9
+        assert 0 < b["velocity_mean"] <= b["velocity_max"] < b["planner_mean"] <= b["planner_max"]
+        assert b["navstatus_ticks"] > 0 and b["navstatus_max"] <= b["velocity_max"]
+        # with 32 obstacles in range the sensing is part of every planner tick
+        assert b["near_at_max"] == 32 and b["planner_max"] > prof["nav_sense"]
+    # paper pays its gradient sum on top of the sensing; robust/auto do not
+    assert bench["paper"]["planner_max"] > bench["robust"]["planner_max"] + paper_gradient // 2
+    for mode in ("robust", "auto"):
+        # the plan's slices ran between the ticks, each bounded
+        assert 0 < bench[mode]["slice_max"] < 168000
+
+
+def test_port_guide_plan_worst_cases_exhaust_both_levels_or_go_round_the_cup(qemu_run):
+    plans = qemu_run.records("PLAN", "case")
+    costs = qemu_run.records("PLANCOST", "case")
+    assert set(plans) == set(costs) == {"ring_enclosed", "ring_cup", "box_enclosed", "box_cup"}
+    for case, p in plans.items():
+        c = costs[case]
+        assert p["obstacles"] == "32" and p["nodes"] == str(2 + 8 * 32)
+        assert c["slices"] == p["slices"] and int(p["slices"]) > int(p["expansions"])
+        assert 0 < int(c["slice_max"]) < int(c["total"])
+        if case.endswith("enclosed"):
+            # no path (2), found only after closing the reachable nodes at both levels
+            assert p["result"] == "2" and int(p["expansions"]) > 2 * 200
+        else:
+            assert p["result"] == "0" and int(p["waypoints"]) >= 3
+    # a plan is far heavier than a tick: that is why it runs in slices
+    assert min(int(c["total"]) for c in costs.values()) > 100 * 16800
 
 
 def test_port_measured_stack_stays_under_the_static_worst_case(images, qemu_run):

@@ -173,6 +173,8 @@ def measure(elf: Path, obj_dir: Path, qemu_elf: Path, qemu: str, timeout: float)
     syms = fwtools.symbols(elf)
     reserved = syms["_estack"].addr - syms["_sstack"].addr
     via = {c["function"]: c["bytes"] for c in stack["main_callees"]}
+    if set(via) != set(stack_usage.MAIN_CALLEES):
+        raise fwtools.ToolError(f"main of {elf} does not call {sorted(set(stack_usage.MAIN_CALLEES) - set(via))}")
     run = run_qemu.run_qemu(qemu, qemu_elf, timeout)
     problems = run_qemu.check(run, None)
     if problems:
@@ -185,8 +187,8 @@ def measure(elf: Path, obj_dir: Path, qemu_elf: Path, qemu: str, timeout: float)
         _row("flash_bytes", flash, "bytes", BUDGETS["flash_bytes"]),
         _row("ram_bytes", ram, "bytes", BUDGETS["ram_bytes"]),
         _row("worst_stack_bytes", stack["worst_stack_bytes"], "bytes", reserved),
-        _row("worst_stack_tick_bytes", via.get("robot_tick", 0), "bytes (Reset_Handler -> main -> robot_tick)"),
-        _row("worst_stack_background_bytes", via.get("robot_background", 0),
+        _row("worst_stack_tick_bytes", via["robot_tick"], "bytes (Reset_Handler -> main -> robot_tick)"),
+        _row("worst_stack_background_bytes", via["robot_background"],
              "bytes (Reset_Handler -> main -> robot_background)"),
     ]
     rows += rows_from_run(run)
