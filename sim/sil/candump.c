@@ -30,7 +30,12 @@ int candump_parse_line(const char *line, candump_record_t *out, char *err, size_
     int nid = 0;
 
     while (is_space(*p)) ++p;
-    if (*p == '\0' || *p == '\n' || *p == '\r') {
+    /* blank: nothing but the line end (a '\r' followed by text once read as
+     * blank too, found by tests/fuzz) */
+    q = p;
+    if (*q == '\r') ++q;
+    if (*q == '\n') ++q;
+    if (*q == '\0') {
         return 0;
     }
     memset(out, 0, sizeof *out);

@@ -57,6 +57,7 @@ static void test_blank_lines_are_skipped(void **state)
     assert_int_equal(candump_parse_line("\n", &r, err, sizeof err), 0);
     assert_int_equal(candump_parse_line("   \r\n", &r, err, sizeof err), 0);
     assert_int_equal(candump_parse_line("", &r, err, sizeof err), 0);
+    assert_int_equal(candump_parse_line("\t\r", &r, err, sizeof err), 0);
 }
 
 static void expect_reject(const char *line, const char *reason)
@@ -74,6 +75,8 @@ static void test_rejects_malformed_and_unsupported_frames(void **state)
 {
     (void)state;
     expect_reject("1.000 can0 123#00", "expected '('");
+    expect_reject("\r(1.0) can0 123#00", "expected '('"); /* not blank (found by tests/fuzz) */
+    expect_reject("  \rx\n", "expected '('");
     expect_reject("(1) can0 123#00", "timestamp must be");
     expect_reject("(1.) can0 123#00", "timestamp must be");
     expect_reject("(1.0000000001) can0 123#00", "more than 9 fraction digits");
