@@ -1,0 +1,345 @@
+/*
+ * fuzz_robot_commands.c - libFuzzer harness of the firmware core's command
+ * handler (robot_can.c) fed frame sequences, with the robot ticking, moving
+ * and its TX queue filling in between.
+ *
+ * Input: byte 0 = node id (& 63); then operations, each one opcode byte and
+ * its operand bytes (missing bytes read as 0):
+ *   op % 8 in 0..3  a command frame: id from the command table (or any of the
+ *                   32 command ids), for this node or (op bit 6) any node;
+ *                   the DBC length, or (op bit 7) a DLC byte (9..15 read as
+ *                   8 data bytes, as classic CAN does); then its data bytes
+ *   4               a raw frame: 16-bit id (also > 0x7FF), DLC byte, data
+ *   5               1..256 ticks (each followed by the background work)
+ *   6               wheel speeds: two signed encoder counts per tick
+ *   7               bit 0: TX queue full on/off; bit 1: a CAN health report
+ *                   (next bytes); bit 2: robot_note_watchdog_reset
+ *
+ * Invariants (a violation aborts, which libFuzzer reports as a crash):
+ *  - a rejected frame (reject_count moved) leaves robot_t byte for byte as it
+ *    was except reject_count (+1) and tx_dropped (+1 when the TX queue was
+ *    full), and is answered by exactly one CommandReject naming the command
+ *    and the DLC; a command with a wrong DLC is always rejected; no other
+ *    frame is sent from robot_on_can_frame;
+ *  - another node's frame, an id above 0x7FF, an unknown or robot -> host
+ *    command id changes nothing at all and sends nothing;
+ *  - after every operation: weights (active and staged) in the SetWeights
+ *    ranges, the goal and every obstacle in the DBC ranges, the obstacle
+ *    count equal to the used entries, the navigation parameters in the
+ *    SetNavParams ranges with margin <= target and w_o_min <= w_o_max.
+ */
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "robot.h"
+#include "robot_config.h"
+#include "swipenav_can.h"
+
+#define TICK_BUDGET 3000u /* ticks per input: keeps an exec well under 1 ms on average */
+#define MAX_CAPTURE 8
+
+/* ---- a recording HAL: frames sent since the last mark */
+typedef struct {
+    can_frame_t sent[MAX_CAPTURE];
+    int n_sent;
+    bool tx_full;
+    int32_t speed_r, speed_l; /* encoder counts per tick */
+    uint32_t enc_r, enc_l;
+} fuzz_hal_t;
+
+static bool hal_can_send(void *ctx, const can_frame_t *f)
+{
+    fuzz_hal_t *h = (fuzz_hal_t *)ctx;
+    if (h->tx_full) {
+        return false;
+    }
+    if (h->n_sent < MAX_CAPTURE) {
+        h->sent[h->n_sent] = *f;
+    }
+    h->n_sent++;
+    return true;
+}
+
+static void hal_motor(void *ctx, fx_t vr, fx_t vl)
+{
+    (void)ctx;
+    (void)vr;
+    (void)vl;
+}
+
+static void hal_encoder(void *ctx, uint32_t *r, uint32_t *l)
+{
+    const fuzz_hal_t *h = (const fuzz_hal_t *)ctx;
+    *r = h->enc_r;
+    *l = h->enc_l;
+}
+
+/* ---- input reader */
+typedef struct {
+    const uint8_t *p;
+    size_t n;
+} input_t;
+
+static uint8_t next(input_t *in)
+{
+    if (in->n == 0) {
+        return 0;
+    }
+    in->n--;
+    return *in->p++;
+}
+
+static robot_t robot;
+static robot_t before;
+static fuzz_hal_t hal_state;
+
+static void violated(const char *what, const can_frame_t *f)
+{
+    fprintf(stderr, "fuzz_robot_commands: invariant violated: %s", what);
+    if (f != NULL) {
+        unsigned i;
+        fprintf(stderr, " (frame %03X#", (unsigned)f->id);
+        for (i = 0; i < f->dlc && i < 8u; i++) {
+            fprintf(stderr, "%02X", f->data[i]);
+        }
+        fprintf(stderr, ", dlc %u)", (unsigned)f->dlc);
+    }
+    fprintf(stderr, "\n");
+    abort();
+}
+
+#define CHECK(cond, f)                 \
+    do {                               \
+        if (!(cond)) {                 \
+            violated(#cond, (f));      \
+        }                              \
+    } while (0)
+
+static bool is_command_id(uint32_t cmd)
+{
+    return cmd >= SWIPENAV_CAN_SET_WEIGHTS_FRAME_ID && cmd <= SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID;
+}
+
+static uint8_t command_length(uint32_t cmd)
+{
+    switch (cmd) {
+    case SWIPENAV_CAN_SET_WEIGHTS_FRAME_ID: return SWIPENAV_CAN_SET_WEIGHTS_LENGTH;
+    case SWIPENAV_CAN_SET_GOAL_FRAME_ID: return SWIPENAV_CAN_SET_GOAL_LENGTH;
+    case SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID: return SWIPENAV_CAN_OBSTACLE_SET_LENGTH;
+    case SWIPENAV_CAN_OBSTACLE_REMOVE_FRAME_ID: return SWIPENAV_CAN_OBSTACLE_REMOVE_LENGTH;
+    case SWIPENAV_CAN_COMMAND_FRAME_ID: return SWIPENAV_CAN_COMMAND_LENGTH;
+    case SWIPENAV_CAN_HEARTBEAT_FRAME_ID: return SWIPENAV_CAN_HEARTBEAT_LENGTH;
+    case SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID: return SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH;
+    default: return 0;
+    }
+}
+
+/* The DBC ranges (protocol/swipenav.dbc) in Q16.16, as robot_can.c converts
+ * the raw limits (round(raw * 2^16 / per_unit)). */
+#define FX(num, den) ROBOT_FX_RATIO(num, den)
+
+static void check_ranges(void)
+{
+    unsigned i, used = 0;
+    const nav_params_t *p = &robot.nav_params;
+    CHECK(robot.w_o >= 0 && robot.w_o <= FX(50, 1), NULL);
+    CHECK(robot.w_g >= FX(1, 100) && robot.w_g <= FX(500, 1), NULL);
+    if (robot.staged & ROBOT_STAGED_W_O) {
+        CHECK(robot.staged_w_o >= 0 && robot.staged_w_o <= FX(50, 1), NULL);
+    }
+    if (robot.staged & ROBOT_STAGED_W_G) {
+        CHECK(robot.staged_w_g >= FX(1, 100) && robot.staged_w_g <= FX(500, 1), NULL);
+    }
+    if (robot.goal_set) {
+        CHECK(robot.goal_x_m >= -FX(30, 1) && robot.goal_x_m <= FX(30, 1), NULL);
+        CHECK(robot.goal_y_m >= -FX(30, 1) && robot.goal_y_m <= FX(30, 1), NULL);
+    }
+    for (i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
+        const obstacle_t *o = &robot.obstacles.entry[i];
+        if (!o->used) {
+            continue;
+        }
+        used++;
+        CHECK(o->shape == OBSTACLE_CIRCLE || o->shape == OBSTACLE_BOX, NULL);
+        CHECK(o->x_m >= -FX(30, 1) && o->x_m <= FX(30, 1), NULL);
+        CHECK(o->y_m >= -FX(30, 1) && o->y_m <= FX(30, 1), NULL);
+        CHECK(o->half_x_m >= 0 && o->half_x_m <= FX(4, 1), NULL);
+        CHECK(o->half_y_m >= 0 && o->half_y_m <= FX(4, 1), NULL);
+        CHECK(o->shape != OBSTACLE_CIRCLE || o->half_y_m == 0, NULL);
+    }
+    CHECK(robot.obstacles.count == used, NULL);
+    CHECK(robot.obstacles.far_count <= robot.obstacles.count, NULL);
+    CHECK(p->body_radius_m >= FX(5, 100) && p->body_radius_m <= FX(1, 1), NULL);
+    CHECK(p->margin_m >= 0 && p->margin_m <= FX(5, 10), NULL);
+    CHECK(p->target_m >= 0 && p->target_m <= FX(2, 1), NULL);
+    CHECK(p->margin_m <= p->target_m, NULL);
+    CHECK(p->w_o_min >= 0 && p->w_o_max <= FX(50, 1), NULL);
+    CHECK(p->w_o_min <= p->w_o_max, NULL);
+}
+
+static void deliver(const can_frame_t *f)
+{
+    const uint16_t reject_id =
+        (uint16_t)(((uint32_t)robot.cfg.node_id << 5) | SWIPENAV_CAN_COMMAND_REJECT_FRAME_ID);
+    const uint32_t cmd = (uint32_t)f->id & 0x1Fu;
+    const bool ours = f->id <= 0x7FFu && (uint32_t)(f->id >> 5) == robot.cfg.node_id;
+    const bool tx_full = hal_state.tx_full;
+    bool rejected;
+    int i, rejects = 0;
+
+    memcpy(&before, &robot, sizeof robot);
+    hal_state.n_sent = 0;
+    robot_on_can_frame(&robot, f);
+
+    for (i = 0; i < hal_state.n_sent && i < MAX_CAPTURE; i++) {
+        if (hal_state.sent[i].id == reject_id) {
+            rejects++;
+        }
+    }
+    rejected = robot.reject_count != before.reject_count;
+    CHECK(hal_state.n_sent == rejects, f); /* the handler sends nothing but a reject */
+    if (!ours || !is_command_id(cmd)) {
+        CHECK(memcmp(&robot, &before, sizeof robot) == 0, f); /* ignored: unchanged */
+        CHECK(hal_state.n_sent == 0, f);
+        return;
+    }
+    if (f->dlc != command_length(cmd)) {
+        CHECK(rejected, f);
+    }
+    if (!rejected) {
+        CHECK(rejects == 0, f);
+        return;
+    }
+    /* the reject: one CommandReject (unless the TX queue refused it) */
+    CHECK(robot.reject_count == (uint8_t)(before.reject_count + 1u), f);
+    if (tx_full) {
+        CHECK(rejects == 0, f);
+        CHECK(robot.tx_dropped == before.tx_dropped + 1u, f);
+    } else {
+        struct swipenav_can_command_reject_t r;
+        CHECK(rejects == 1, f);
+        CHECK(hal_state.sent[0].dlc == SWIPENAV_CAN_COMMAND_REJECT_LENGTH, f);
+        CHECK(swipenav_can_command_reject_unpack(&r, hal_state.sent[0].data, hal_state.sent[0].dlc) == 0, f);
+        CHECK(r.rejected_id == cmd, f);
+        CHECK(r.reason >= 1u && r.reason <= 6u, f);
+        CHECK(r.length == (f->dlc > 8u ? 8u : f->dlc), f);
+        CHECK(robot.tx_dropped == before.tx_dropped, f);
+    }
+    /* everything else byte for byte as before */
+    robot.reject_count = before.reject_count;
+    robot.tx_dropped = before.tx_dropped;
+    CHECK(memcmp(&robot, &before, sizeof robot) == 0, f);
+    robot.reject_count = (uint8_t)(before.reject_count + 1u);
+    robot.tx_dropped = before.tx_dropped + (tx_full ? 1u : 0u);
+}
+
+static void read_data(input_t *in, can_frame_t *f)
+{
+    unsigned i;
+    for (i = 0; i < f->dlc; i++) {
+        f->data[i] = next(in);
+    }
+}
+
+static uint8_t read_dlc(input_t *in)
+{
+    const uint8_t d = (uint8_t)(next(in) & 15u);
+    return d > 8u ? 8u : d; /* classic CAN: DLC 9..15 carry 8 bytes */
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    static const uint8_t table[8] = { 1, 2, 3, 4, 5, 6, 7, 0 };
+    input_t in = { data, size };
+    robot_config_t cfg;
+    robot_hal_t hal;
+    unsigned ticks_left = TICK_BUDGET;
+
+    robot_config_default(&cfg);
+    cfg.node_id = (uint8_t)(next(&in) & 63u);
+    memset(&hal_state, 0, sizeof hal_state);
+    hal.ctx = &hal_state;
+    hal.can_send = hal_can_send;
+    hal.motor_set_voltage = hal_motor;
+    hal.encoder_read = hal_encoder;
+    if (robot_init(&robot, &cfg, &hal) != 0) {
+        abort(); /* the default config with any node id 0..63 is valid */
+    }
+    check_ranges();
+
+    while (in.n > 0) {
+        const uint8_t op = next(&in);
+        can_frame_t f;
+        memset(&f, 0, sizeof f);
+        switch (op % 8u) {
+        case 0: case 1: case 2: case 3: {
+            uint32_t cmd = table[(op >> 3) & 7u];
+            uint32_t node = cfg.node_id;
+            if (cmd == 0) {
+                cmd = next(&in) & 0x1Fu;
+            }
+            if (op & 0x40u) {
+                node = next(&in) & 63u;
+            }
+            f.id = (uint16_t)((node << 5) | cmd);
+            f.dlc = (op & 0x80u) ? read_dlc(&in) : command_length(cmd);
+            read_data(&in, &f);
+            deliver(&f);
+            break;
+        }
+        case 4:
+            f.id = (uint16_t)(next(&in) << 8);
+            f.id = (uint16_t)(f.id | next(&in));
+            f.dlc = read_dlc(&in);
+            read_data(&in, &f);
+            deliver(&f);
+            break;
+        case 5: {
+            unsigned n = 1u + next(&in);
+            while (n-- > 0u && ticks_left > 0u) {
+                ticks_left--;
+                hal_state.enc_r += (uint32_t)hal_state.speed_r;
+                hal_state.enc_l += (uint32_t)hal_state.speed_l;
+                hal_state.n_sent = 0;
+                robot_tick(&robot);
+                while (robot_background(&robot)) {
+                }
+            }
+            break;
+        }
+        case 6:
+            hal_state.speed_r = (int8_t)next(&in);
+            hal_state.speed_l = (int8_t)next(&in);
+            break;
+        default: {
+            const uint8_t m = next(&in);
+            if (m & 1u) {
+                hal_state.tx_full = !hal_state.tx_full;
+            }
+            if (m & 2u) {
+                can_health_t h;
+                const uint8_t flags = next(&in);
+                h.tx_error_count = next(&in);
+                h.rx_error_count = next(&in);
+                h.bus_off_count = next(&in);
+                h.rx_dropped = next(&in);
+                h.error_passive_or_warning = (flags & 1u) != 0u;
+                h.bus_off = (flags & 2u) != 0u;
+                robot_set_can_health(&robot, &h);
+            }
+            if (m & 4u) {
+                robot_note_watchdog_reset(&robot);
+            }
+            break;
+        }
+        }
+        check_ranges();
+    }
+    return 0;
+}
