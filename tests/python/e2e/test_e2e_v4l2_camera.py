@@ -16,9 +16,10 @@ at the rate it asked for; every swipe of the clip is detected, in order, and
 the robot's Status shows the w_o they asked for; while the camera is gone the
 daemon says so and its heartbeat goes on (the robot never times out); after
 the re-plug it reads the camera again and detects the next clip's swipes.
+And on its own: a rate the driver cannot give is a one-line error, status 1.
 
 Nothing here runs SCHED_FIFO but the robot (as in the other e2e tests); the
-test takes about 20 s of the VM's emulated time.
+module takes about 35 s of the VM's emulated time.
 """
 
 from __future__ import annotations
@@ -260,3 +261,21 @@ def test_e2e_v4l2_camera_back_after_replug_detects_again(camera_run: CameraRun) 
     assert [e["direction"] for e in after] == SECOND
     assert Path(camera_run.capture).exists()
     assert camera_run.t_back >= camera_run.t_replug
+
+
+def test_e2e_v4l2_a_rate_the_driver_cannot_give_is_a_clear_error() -> None:
+    """vivid's PAL S-Video runs at 25 frames/s whatever OpenCV asks: asking
+    for 30 and requiring it ends the daemon with status 1 and one line that
+    says what the camera delivers."""
+    pdev = _vivid_device()
+    assert pdev
+    capture = next(f"/dev/{d.name}" for d in sorted(Path("/sys/class/video4linux").glob("video*"))
+                   if (d / "name").read_text().strip().endswith("-vid-cap"))
+    r = subprocess.run([tool("gesture-daemon"), "--camera", capture, "--camera-mode", f"{WIDTH}x{HEIGHT}@30",
+                        "--camera-fourcc", "YUYV", "--dry-run", "-q"],
+                       stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1, (r.returncode, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert f"delivers rate 25 frames/s, not the {WIDTH}x{HEIGHT}@30 YUYV asked for" in lines[0], lines[0]
+    assert f"{WIDTH}x{HEIGHT} YUYV at 25 frames/s via V4L2" in lines[0], lines[0]
