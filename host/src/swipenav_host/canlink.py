@@ -28,7 +28,7 @@ from typing import Any, Callable, Optional
 
 import can
 
-from . import protocol
+from . import fingerprint, protocol
 from .cli import describe_bus
 
 log = logging.getLogger(__name__)
@@ -101,6 +101,7 @@ class CanLink:
         # the operator console: every frame of the node (any sender), decoded,
         # called in the Notifier's thread; with it the receive filters widen
         self.observer = observer
+        self.firmware: Optional[fingerprint.FirmwareInfo] = None  # the robot's last FirmwareInfo
 
     # ------------------------------------------------------------------ state
     @property
@@ -135,7 +136,8 @@ class CanLink:
             return [{"can_id": protocol.can_id(self.node, 0), "can_mask": 0x7FF & ~protocol.COMMAND_ID_MASK,
                      "extended": False}]
         return [{"can_id": protocol.can_id(self.node, protocol.message(name).frame_id),
-                 "can_mask": 0x7FF, "extended": False} for name in ("Status", "NavStatus", "CommandReject")]
+                 "can_mask": 0x7FF, "extended": False}
+                for name in ("Status", "NavStatus", "CommandReject", "FirmwareInfo")]
 
     def _open(self) -> bool:
         kwargs = dict(self.bus_kwargs)
@@ -161,7 +163,10 @@ class CanLink:
             return False
         self._w_o_pending = self.desired_w_o is not None
         log.info("CAN: opened %s (%s), node %d", describe_bus(self.bus_kwargs), bus.channel_info, self.node)
-        return True
+        # which DBC the robot was built from (FirmwareInfo; it also sends one
+        # after every reset): the daemon refuses another protocol
+        self._send(protocol.encode(self.node, "Command", {"command": fingerprint.INFO_COMMAND, "follow_mode": 0}))
+        return self.bus is not None
 
     def _close_bus(self) -> None:
         if self._notifier is not None:
@@ -350,6 +355,11 @@ class CanLink:
                 or now - self.last_target_send >= TARGET_SETTLE)
             self._events.put(RobotEvent("nav", now, {"target": c, "changed": changed, "settled": settled,
                                                      "signals": sig}))
+        elif d.name == "FirmwareInfo":
+            info = fingerprint.parse(msg, self.node)
+            if info is not None:
+                self.firmware = info
+                self._events.put(RobotEvent("firmware", now, {"info": info}))
         elif d.name == "CommandReject":
             sig = {k: (str(v) if not isinstance(v, (int, float)) else v) for k, v in d.signals.items()}
             rid = int(d.signals["rejected_id"]) if isinstance(d.signals["rejected_id"], int) else -1

@@ -20,7 +20,7 @@ from typing import Any, Callable, Optional, TextIO
 import cv2
 import numpy as np
 
-from . import __version__, config as config_mod
+from . import __version__, config as config_mod, fingerprint, protocol
 from .canlink import CanLink
 from .capture import CameraSource, CameraUnavailable, VideoError, VideoFileSource, camera_mode_type, fourcc_type
 from .cli import (CAN_HELP, ArgParser, UsageError, add_can_arguments, bus_kwargs, nonneg_float,
@@ -116,6 +116,8 @@ class Daemon:
         self.steer = steering(cfg.policy.steer, None)  # W_O or TARGET: what a swipe changes
         self.applied_target: Optional[float] = None  # NavStatus.clearance_target
         self.result = RunResult(w_o=self.policy.value)
+        self.ignore_protocol_mismatch = False
+        self.protocol_error: Optional[str] = None  # set when the robot's DBC differs: the run ends
 
     # --------------------------------------------------------------
     def _writer(self, path: str, frame: np.ndarray, fps: float) -> cv2.VideoWriter:
@@ -144,6 +146,25 @@ class Daemon:
                 self.out.emit({"event": "can", "frame": self.frame_index, "t": _r(self.t), **ev.data})
             elif ev.kind == "bus_error":
                 log.warning("CAN error frame received (id %#x)", ev.data.get("id", 0))
+            elif ev.kind == "firmware":
+                self._on_firmware(ev.data["info"])
+
+    def _on_firmware(self, info: fingerprint.FirmwareInfo) -> None:
+        """FirmwareInfo (after the link opened, and after every robot reset):
+        a robot built from another DBC is refused (issue 11: panda refuses a
+        firmware of another protocol version), unless ignore_protocol_mismatch."""
+        ours = protocol.fingerprint()
+        same = info.dbc_hash == ours
+        self.out.emit({"event": "firmware", "frame": self.frame_index, "t": _r(self.t), "node": info.node_id,
+                       "version": info.version_text, "build_id": info.build_id,
+                       "dbc_hash": f"{info.dbc_hash:08x}", "host_dbc_hash": f"{ours:08x}", "same_protocol": same})
+        if same:
+            log.info("%s: same protocol as this host", info.describe())
+        elif self.ignore_protocol_mismatch:
+            log.warning("%s (going on: --ignore-protocol-mismatch)", fingerprint.mismatch_text(info, ours))
+        else:
+            self.protocol_error = fingerprint.mismatch_text(info, ours)
+            self.stop.set()
 
     def _on_status(self, data: dict[str, Any]) -> None:
         assert self.link is not None
@@ -386,6 +407,9 @@ def build_parser() -> ArgParser:
                          "swipes, w_o, every CAN frame raw and decoded, pose and map (default record.session)")
     ap.add_argument("--mirror", action="store_true", default=None,
                     help="flip frames left-right first (camera facing the operator: right = operator's right)")
+    ap.add_argument("--ignore-protocol-mismatch", action="store_true",
+                    help="go on when the robot's FirmwareInfo names another DBC fingerprint than this host's "
+                         "(default: log both and exit 1)")
     ap.add_argument("--steer", choices=("robot", "w_o", "target"),
                     help="what a swipe changes: robot (the clearance target while the robot reports auto "
                          "mode, else w_o), w_o, or target (auto mode forced); default policy.steer (robot)")
@@ -547,6 +571,7 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., Any] | Non
                         linger=args.linger, exit_on_end=args.exit_on_end, max_frames=args.max_frames, stop=stop,
                         console=console)
         daemon.recorder = recorder
+        daemon.ignore_protocol_mismatch = args.ignore_protocol_mismatch
         try:
             daemon.run()
         finally:
@@ -554,6 +579,9 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., Any] | Non
                 server.stop()
             if recorder is not None:
                 recorder.close()
+        if daemon.protocol_error is not None:
+            log.error("refusing robot node %d: %s", cfg.can.node, daemon.protocol_error)
+            return 1
         return 0
     except (ConfigError, UsageError, VideoError, ConsoleError) as exc:
         ap.fail(str(exc))

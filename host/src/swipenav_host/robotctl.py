@@ -20,7 +20,7 @@ from typing import Any, Callable, Optional, TextIO
 
 import can
 
-from . import __version__, protocol
+from . import __version__, fingerprint, protocol
 from .cli import (CAN_HELP, ArgParser, UsageError, add_can_arguments, bus_kwargs, describe_bus,
                   node_id, nonneg_float, positive_float, setup_logging, write_output)
 
@@ -40,7 +40,14 @@ Send swipenav commands to a robot node and watch its telemetry.
   robotctl status [--timeout S]           one Status and one NavStatus, summarised
   robotctl heartbeat --count 20           operator heartbeats at --rate Hz
   robotctl monitor [--json] [--duration S] decoded live telemetry
+  robotctl info [--timeout S]             firmware version, build id and DBC fingerprint of the node
   robotctl dbc --node 3 -o node3.dbc      the DBC with node 3's frame ids
+
+Before a command that changes the robot, robotctl asks the node for its
+FirmwareInfo and refuses a robot built from another DBC (its protocol
+fingerprint differs from this host's), naming both; --ignore-protocol-mismatch
+goes on with a warning. `stop` is always sent. A robot that does not answer
+within --wait is not refused.
 """
 
 EPILOG = CAN_HELP + """
@@ -113,6 +120,9 @@ def build_parser() -> ArgParser:
                     help="after a command, listen S seconds for a CommandReject / Status from the node "
                          "(default 0.3; 0: do not wait)")
     ap.add_argument("--json", action="store_true", help="print results and telemetry as one JSON object per line")
+    ap.add_argument("--ignore-protocol-mismatch", action="store_true",
+                    help="send even when the robot reports another DBC fingerprint than this host's "
+                         "(default: refuse, exit 1)")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = ap.add_subparsers(dest="cmd", metavar="COMMAND", parser_class=ArgParser,
                             help="what to send (robotctl COMMAND --help for its arguments)")
@@ -174,6 +184,12 @@ def build_parser() -> ArgParser:
                                    "firmware) and print both. Exit status 1 when no Status arrives.")
     p.add_argument("--timeout", type=positive_float, default=1.0, metavar="S",
                    help="listen at most S seconds (default 1)")
+    p = sub.add_parser("info", help="the node's firmware version, build id and DBC fingerprint (FirmwareInfo)",
+                       description="Command info, then print the node's FirmwareInfo and whether its DBC "
+                                   "fingerprint is this host's. Exit status 0 same protocol, 1 another protocol "
+                                   "(0 with --ignore-protocol-mismatch) or no answer.")
+    p.add_argument("--timeout", type=positive_float, default=1.0, metavar="S",
+                   help="wait at most S seconds for the answer (default 1)")
     sub.add_parser("stop", help="stop (Command stop)", description="Command stop.")
     sub.add_parser("reset", help="stop, pose to 0, weights to defaults, faults cleared (Command reset)",
                    description="Command reset: stop, pose to 0, weights to defaults, faults cleared.")
@@ -361,11 +377,48 @@ class Session:
         except (can.CanError, OSError) as exc:
             raise BusFailure(f"CAN {describe_bus(self.kw)}: send failed: {exc}") from None
 
-    def command(self, frames: list[can.Message], until: str = "Status") -> int:
-        """Sends frames, then listens --wait s for rejects of them, up to the
-        first `until` frame of the node (printed)."""
+    def info(self) -> int:
+        """FirmwareInfo of the node, compared with this host's DBC."""
         bus = self.open()
         try:
+            got = fingerprint.request(bus, self.node, self.args.timeout)
+        except (can.CanError, OSError) as exc:
+            raise BusFailure(f"CAN {describe_bus(self.kw)}: {exc}") from None
+        finally:
+            bus.shutdown()
+        if got is None:
+            log.error("no FirmwareInfo from node %d within %.1f s (robot off, another node id, or a firmware "
+                      "without it)", self.node, self.args.timeout)
+            return 1
+        ours = protocol.fingerprint()
+        same = got.dbc_hash == ours
+        self.emit({"event": "firmware", "node": got.node_id, "version": got.version_text, "build_id": got.build_id,
+                   "dbc_hash": f"{got.dbc_hash:08x}", "host_dbc_hash": f"{ours:08x}", "same_protocol": same},
+                  f"{got.describe()}; this host's DBC {ours:08x}: "
+                  f"{'same protocol' if same else 'ANOTHER PROTOCOL'}")
+        if same:
+            return 0
+        if self.args.ignore_protocol_mismatch:
+            log.warning("%s", fingerprint.mismatch_text(got, ours))
+            return 0
+        log.error("%s", fingerprint.mismatch_text(got, ours))
+        return 1
+
+    def command(self, frames: list[can.Message], until: str = "Status", check_protocol: bool = True) -> int:
+        """Sends frames, then listens --wait s for rejects of them, up to the
+        first `until` frame of the node (printed). First, unless
+        check_protocol is false, the node's FirmwareInfo is checked."""
+        bus = self.open()
+        try:
+            if check_protocol:
+                try:
+                    fingerprint.check(bus, self.node, ignore=self.args.ignore_protocol_mismatch,
+                                      timeout=max(self.args.wait, 0.05))
+                except fingerprint.ProtocolMismatch as exc:
+                    log.error("refusing to send: %s", exc)
+                    return 1
+                except (can.CanError, OSError) as exc:
+                    raise BusFailure(f"CAN {describe_bus(self.kw)}: {exc}") from None
             for f in frames:
                 self.send(bus, f)
                 d = protocol.decode(f, decode_choices=True)
@@ -529,7 +582,11 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., can.BusABC
             return s.monitor()
         if args.cmd == "status":
             return s.status()
-        return s.command(_frames(args, s.node), until="NavStatus" if args.cmd == "nav" else "Status")
+        if args.cmd == "info":
+            return s.info()
+        # a stop always goes out, whatever protocol the robot speaks
+        return s.command(_frames(args, s.node), until="NavStatus" if args.cmd == "nav" else "Status",
+                         check_protocol=args.cmd != "stop")
     except (UsageError, protocol.ProtocolError) as exc:
         ap.fail(str(exc))
     except BusFailure as exc:

@@ -14,7 +14,7 @@ import cantools
 import cv2
 import pytest
 
-from swipenav_host import synth
+from swipenav_host import protocol, synth
 
 REPO = Path(__file__).resolve().parents[3]
 DBC_FILE = REPO / "protocol" / "swipenav.dbc"
@@ -85,6 +85,8 @@ class FakeRobot:
     def __init__(self, channel: str, node: int = 0, dbc_file: Path = DBC_FILE, default_w_o: float = 1.0,
                  nav: bool = True, auto_w_o: float = 2.5) -> None:
         self.db = cantools.database.load_file(str(dbc_file))
+        self.dbc_hash = protocol.fingerprint(self.db)  # what its FirmwareInfo reports
+        self.info_requests = 0
         self.node = node
         self.nav = nav
         self.auto_w_o = auto_w_o
@@ -185,6 +187,12 @@ class FakeRobot:
                     if sig["command"] == 1:
                         self.state = 1
                         self.follow_mode = sig["follow_mode"] or self.follow_mode
+                    elif getattr(sig["command"], "value", sig["command"]) == 4:  # info: FirmwareInfo only
+                        self.info_requests += 1
+                        self.bus.send(can.Message(arbitration_id=self._id("FirmwareInfo"), is_extended_id=False,
+                                                  data=self.db.get_message_by_name("FirmwareInfo").encode({
+                                                      "dbc_hash": self.dbc_hash, "version_major": 0,
+                                                      "version_minor": 3, "version_patch": 0, "build_id": 0})))
                     else:
                         self.state = 3 if sig["command"] == 2 else 0
                 elif name == "SetNavParams":

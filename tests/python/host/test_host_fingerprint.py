@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from pathlib import Path
 
 import can
@@ -97,3 +98,81 @@ def test_a_silent_robot_is_not_refused(host_bus, caplog: pytest.LogCaptureFixtur
     with caplog.at_level(logging.WARNING):
         assert fingerprint.check(bus, NODE, timeout=0.2) is None
     assert "sent no FirmwareInfo" in caplog.text
+
+
+# ---------------------------------------------------------------- the tools
+
+def _flipped_dbc(tmp_path: Path) -> Path:
+    text = protocol.dbc_path().read_text()
+    other = tmp_path / "other.dbc"
+    other.write_text(text.replace(" SG_ w_g : 16|16@1+ (0.01,0) [0.01|500]", " SG_ w_g : 16|16@1+ (0.02,0) [0.02|500]", 1))
+    assert other.read_text() != text
+    return other
+
+
+def _robotctl(argv: list[str], channel: str) -> tuple[int, list[dict]]:
+    import io
+    import json
+
+    from swipenav_host import robotctl
+
+    out = io.StringIO()
+    rc = robotctl.main(["--interface", "virtual", "--channel", channel, "--wait", "0.2", "--json", *argv], stdout=out)
+    return rc, [json.loads(line) for line in out.getvalue().splitlines()]
+
+
+def test_robotctl_info_shows_the_fingerprint(channel, fake_robot) -> None:
+    fake_robot(node=2)
+    rc, out = _robotctl(["--node", "2", "info"], channel)
+    assert rc == 0
+    (ev,) = out
+    assert ev["event"] == "firmware" and ev["version"] == "0.3.0" and ev["same_protocol"] is True
+    assert ev["dbc_hash"] == ev["host_dbc_hash"] == f"{protocol.fingerprint():08x}"
+
+
+def test_robotctl_refuses_a_robot_of_another_dbc_but_still_stops_it(channel, fake_robot, tmp_path: Path,
+                                                                    monkeypatch: pytest.MonkeyPatch,
+                                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    robot = fake_robot(node=0)
+    monkeypatch.setenv(protocol.DBC_ENV, str(_flipped_dbc(tmp_path)))
+    protocol.load_database.cache_clear()
+    try:
+        rc, out = _robotctl(["goal", "3", "0"], channel)
+        err = capsys.readouterr().err
+        assert rc == 1 and out == []  # nothing sent
+        assert "refusing to send" in err
+        assert f"{robot.dbc_hash:08x}" in err and f"{protocol.fingerprint():08x}" in err
+        assert rc == 1 and _robotctl(["info"], channel)[0] == 1
+        rc, out = _robotctl(["--ignore-protocol-mismatch", "goal", "3", "0"], channel)
+        assert rc == 0 and out[0]["message"] == "SetGoal"
+        rc, out = _robotctl(["stop"], channel)  # a stop always goes out
+        assert rc == 0 and out[0]["message"] == "Command"
+    finally:
+        monkeypatch.delenv(protocol.DBC_ENV)
+        protocol.load_database.cache_clear()
+    time.sleep(0.1)
+    goals = [m for _, m in robot.received if (m.arbitration_id & 0x1F) == 2]
+    assert len(goals) == 1  # only the one sent with --ignore-protocol-mismatch
+
+
+def test_the_daemon_exits_naming_both_fingerprints(scripted_clip, channel, fake_robot, tmp_path: Path,
+                                                   monkeypatch: pytest.MonkeyPatch,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    from swipenav_host import daemon
+
+    robot = fake_robot(node=0)
+    monkeypatch.setenv(protocol.DBC_ENV, str(_flipped_dbc(tmp_path)))
+    protocol.load_database.cache_clear()
+    try:
+        rc = daemon.main(["--video", str(scripted_clip.path), "--interface", "virtual", "--channel", channel],
+                         stop=threading.Event())
+        err = capsys.readouterr().err
+        assert rc == 1
+        assert "refusing robot node 0" in err and f"{robot.dbc_hash:08x}" in err
+        assert robot.info_requests >= 1
+        rc = daemon.main(["--video", str(scripted_clip.path), "--fast", "--interface", "virtual", "--channel",
+                          channel, "--ignore-protocol-mismatch", "--quiet"], stop=threading.Event())
+        assert rc == 0
+    finally:
+        monkeypatch.delenv(protocol.DBC_ENV)
+        protocol.load_database.cache_clear()

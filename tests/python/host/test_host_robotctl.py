@@ -30,11 +30,17 @@ def watcher(channel):
     bus.shutdown()
 
 
+def is_info_request(m: can.Message) -> bool:
+    """robotctl's Command info (the protocol check before a command)."""
+    return (m.arbitration_id & 0x1F) == 5 and len(m.data) == 2 and m.data[0] == 4
+
+
 def one_frame(bus, dbc, name, node=0):
     msg = dbc.get_message_by_name(name)
     frames = []
     while (m := bus.recv(0.05)) is not None:
-        frames.append(m)
+        if not is_info_request(m):
+            frames.append(m)
     assert len(frames) == 1, frames
     m = frames[0]
     assert m.arbitration_id == (node << 5) | msg.frame_id and not m.is_extended_id

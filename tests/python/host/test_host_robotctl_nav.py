@@ -37,7 +37,7 @@ def frames_of(bus, dbc, name):
     msg = dbc.get_message_by_name(name)
     got = []
     while (m := bus.recv(0.05)) is not None:
-        if m.arbitration_id == msg.frame_id:
+        if m.arbitration_id == msg.frame_id and not (name == "Command" and m.data[0] == 4):  # not the info request
             assert m.dlc == msg.length and not m.is_extended_id
             got.append(dbc.decode_message(msg.frame_id, m.data, decode_choices=False))
     return got
