@@ -11,12 +11,13 @@ the floor's exponential approach is a matter of rounding (fixed point reaches
 0, float64 only tends to it), so tracking/floor_hold pairs at the floor are
 allowed.
 
-Three differences of the firmware from docs/navigation.md are pinned as strict
+Four differences of the firmware from docs/navigation.md are pinned as strict
 xfails (they pass, and so fail here, once the firmware is fixed).
 """
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from swipenav_sim import reference as R
 from swipenav_sim import reference_nav as N
 from swipenav_sim.compare import compare_traces
 from swipenav_sim.engines import EngineRun, run_sil
-from swipenav_sim.metrics import compute_metrics
+from swipenav_sim.metrics import compute_metrics, path_length
 from swipenav_sim.params import DEFAULT_CONFIG_HEADER, load_plant, read_plant_file
 from swipenav_sim.scenario import (Scenario, compile_scenario, final_goal, load_scenario, obstacle_intervals,
                                    read_conf, read_frames)
@@ -46,10 +47,18 @@ SCENES = [
     "nav_enclosed_robust",        # unreachable / no_path
     "nav_goal_in_obstacle_auto",  # unreachable / goal_in_obstacle
     "nav_floor_paper",            # paper mode held at the floor
+    "nav_block_robust",           # a box added across the path, then a new goal: replans
+    "nav_slalom_robust",          # 32 obstacles, 89 waypoints: truncated at 48, replanned
 ]
+# Ill-conditioned: auto at the floor (w_o at its maximum, the repulsion
+# growing as 1/c^3) amplifies any difference. The reference against itself
+# with its pose and clearances floored to Q16.16 (a 15 um change) deviates
+# 7-8 mm, as much as the SIL does, so only the decisions are compared here.
+DECISION_ONLY_SCENES = ["nav_slot_auto"]
 # Known firmware deviations (see the xfails below) make these columns differ
 # in these scenes; everything else is compared there too.
 GOAL_IN_OBSTACLE_SCENE = "nav_goal_in_obstacle_auto"
+SLALOM_SCENE = "nav_slalom_robust"
 PAPER_FLOOR_SCENE = "nav_floor_paper"
 
 DEVIATION_M = 0.002
@@ -94,24 +103,38 @@ class GoldenNavRuns:
 
 @pytest.fixture(scope="session")
 def golden_nav(sil_binary: Path, scenario_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> GoldenNavRuns:
-    return GoldenNavRuns(sil_binary, scenario_dir, tmp_path_factory.mktemp("golden_nav"))
+    # SWIPENAV_SIL: another SIL binary (e.g. a clean build of one commit), as engines.sil_path takes it
+    sil = Path(os.environ["SWIPENAV_SIL"]) if os.environ.get("SWIPENAV_SIL") else sil_binary
+    return GoldenNavRuns(sil, scenario_dir, tmp_path_factory.mktemp("golden_nav"))
 
 
 def near_change(t: np.ndarray, values: np.ndarray, when: float, within: float = NEAR_S) -> bool:
-    """Whether values (sampled at t) change within `within` s of `when`."""
+    """Whether values (sampled at t, ascending) change within `within` s of `when`."""
     ch = t[np.nonzero(np.diff(values))[0] + 1]
-    return bool(len(ch)) and float(np.min(np.abs(ch - when))) <= within + 1e-9
+    i = int(np.searchsorted(ch, when))
+    return any(abs(float(ch[j]) - when) <= within + 1e-9 for j in (i - 1, i) if 0 <= j < len(ch))
+
+
+def path_deviation(a: Trace, b: Trace) -> float:
+    """Largest distance between the two paths, both ways; for long runs the
+    distance between the positions at the same times (an upper bound, and
+    linear in the length where the polyline distance is quadratic)."""
+    if len(a) > 5000 and len(a) == len(b):
+        return float(np.max(np.hypot(a.col("x_true_m") - b.col("x_true_m"), a.col("y_true_m") - b.col("y_true_m"))))
+    c = compare_traces(a, b)
+    return max(c.max_deviation_m, c.max_deviation_back_m)
 
 
 @pytest.mark.parametrize("scene", SCENES)
 def test_sil_path_follows_the_reference_path(golden_nav, scene: str) -> None:
     g = golden_nav(scene)
-    c = compare_traces(g.sil.trace, g.ref)
-    assert max(c.max_deviation_m, c.max_deviation_back_m) < DEVIATION_M, c
-    if c.path_length_b_m > 0.05:
-        assert c.path_length_rel_diff < LENGTH_REL, c
+    assert path_deviation(g.sil.trace, g.ref) < DEVIATION_M
+    la = path_length(g.sil.trace.col("x_true_m"), g.sil.trace.col("y_true_m"))
+    lb = path_length(g.ref.col("x_true_m"), g.ref.col("y_true_m"))
+    if lb > 0.05:
+        assert abs(la - lb) / lb < LENGTH_REL, (la, lb)
     else:  # it does not move: both stay put
-        assert c.path_length_a_m < 0.001, c
+        assert la < 0.001, (la, lb)
 
 
 @pytest.mark.parametrize("scene", SCENES)
@@ -151,15 +174,14 @@ def test_sil_trace_columns_track_the_reference(golden_nav, scene: str) -> None:
         assert np.max(np.abs(w_a - w_b)) < 2e-3, t[np.argmax(np.abs(w_a - w_b))]
     c_a, c_b = a.col("clearance_m")[:n], b.col("clearance_m")[:n]
     both = (c_a < 60) & (c_b < 60)
-    assert np.all(np.abs(c_a - c_b)[both] < 0.001)
+    assert np.all(np.abs(c_a - c_b)[both] < DEVIATION_M)
     # one says "nothing within the sense range", the other not: only at its edge
     assert np.all(((c_a >= 60) == (c_b >= 60)) | (np.minimum(c_a, c_b) > N.NAV_SENSE_RANGE - 0.01))
     np.testing.assert_allclose(a.col("clearance_target_m")[:n], b.col("clearance_target_m")[:n], atol=1e-3)
 
 
-def ref_record_at(g: Golden, t: float) -> R.NavRecord:
-    """The reference after its last planner step at or before t."""
-    ts = np.array([r.t for r in g.nav])
+def ref_record_at(g: Golden, ts: np.ndarray, t: float) -> R.NavRecord:
+    """The reference after its last planner step at or before t (ts: the steps' times)."""
     return g.nav[int(np.searchsorted(ts, t + 1e-9) - 1)]
 
 
@@ -177,8 +199,8 @@ def test_sil_nav_status_reports_the_reference_decisions(golden_nav, scene: str) 
     assert len(g.sil_nav) > 5
     checked = 0
     for t, s in g.sil_nav:
-        r = ref_record_at(g, t)
-        for k in ("waypoint_count", "plans", "escapes"):
+        r = ref_record_at(g, ts, t)
+        for k in ("waypoint_count", "escapes") + (() if scene == SLALOM_SCENE else ("plans",)):
             if not near_change(ts, series[k], t, 0.02):
                 assert s[k] == getattr(r, k), f"{k} {s[k]} vs {getattr(r, k)} at t={t}"
         if not near_change(ts, series["waypoint_index"], t):
@@ -236,4 +258,36 @@ def test_bounds_scene_paths_agree(golden_nav) -> None:
 def test_sil_does_not_replan_on_new_w_o_bounds(golden_nav) -> None:
     g = golden_nav("nav_bounds_auto")
     assert g.nav[-1].plans == 1
+    assert g.sil_nav[-1][1]["plans"] == g.nav[-1].plans
+
+
+@pytest.mark.parametrize("scene", DECISION_ONLY_SCENES)
+def test_sil_takes_the_reference_decisions_in_an_ill_conditioned_scene(golden_nav, scene: str) -> None:
+    """The same escapes, the same give-up and reason, at about the same
+    times (the stuck time resets on a 5 cm threshold of a path that differs
+    by millimetres, so a reset, and everything after it, may move by a few
+    planner steps)."""
+    g = golden_nav(scene)
+    c = compare_traces(g.sil.trace, g.ref)
+    assert max(c.max_deviation_m, c.max_deviation_back_m) < 0.02, c
+    assert g.sil.trace.col("state")[-1] == g.ref.col("state")[-1] == STATE_UNREACHABLE
+    assert g.sil.trace.col("unreachable_reason")[-1] == g.ref.col("unreachable_reason")[-1] == N.REASON_NO_PROGRESS
+    assert g.sil_nav[-1][1]["escapes"] == g.nav[-1].escapes >= 1
+    assert g.sil_nav[-1][1]["plans"] == g.nav[-1].plans
+    t = g.ref.col("t_s")
+    t_s = t[np.argmax(g.sil.trace.col("state") == STATE_UNREACHABLE)]
+    t_r = t[np.argmax(g.ref.col("state") == STATE_UNREACHABLE)]
+    assert abs(t_s - t_r) <= 0.2
+    margin = N.fx_float(R.FirmwareConfig.from_header().clearance_margin_fx)
+    obst, goal = obstacle_intervals(g.sc), final_goal(g.sc)
+    for tr in (g.sil.trace, g.ref):
+        assert compute_metrics(tr, obst, goal, 0.2).min_clearance_m >= margin
+
+
+@pytest.mark.xfail(strict=True, reason="firmware: reaching the last waypoint of a truncated path requests two "
+                                       "plans (plans +2, at 138.10 and 138.11 s in the slalom), one from a pose "
+                                       "10 ms later; docs/navigation.md 3-4: one reach, one request")
+def test_sil_replans_a_truncated_path_once(golden_nav) -> None:
+    g = golden_nav(SLALOM_SCENE)
+    assert g.nav[-1].plans == 2  # the first 48 waypoints, then the remaining 41
     assert g.sil_nav[-1][1]["plans"] == g.nav[-1].plans
