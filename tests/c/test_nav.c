@@ -50,7 +50,7 @@ static void test_sense_reports_body_clearance_of_near_obstacles_only(void **stat
     circle(1, 0, 2.0, 0.3);   /* 1.5: beyond the 1 m sense range */
     circle(2, -0.6, 0, 0.1);  /* 0.3 */
     nav_sense(&table, p, M(0.2), &sense);
-    assert_int_equal(sense.count, 2);
+    assert_int_equal(sense.near, (1u << 0) | (1u << 2));
     assert_true(fabs(D(sense.clearance_m) - 0.3) < 2e-5);
     table.entry[2].used = false;
     table.count--;
@@ -58,8 +58,33 @@ static void test_sense_reports_body_clearance_of_near_obstacles_only(void **stat
     assert_true(fabs(D(sense.clearance_m) - 0.5) < 2e-5);
     obstacle_table_clear(&table);
     nav_sense(&table, p, M(0.2), &sense);
-    assert_int_equal(sense.count, 0);
+    assert_int_equal(sense.near, 0u);
     assert_int_equal(sense.clearance_m, NAV_CLEARANCE_NONE_M);
+}
+
+static void test_sense_in_two_halves_equals_the_whole_table(void **state)
+{
+    (void)state;
+    nav_sense_t halves, whole;
+    const fx_vec2_t p = { M(0.1), M(-0.2) };
+    memset(&halves, 0, sizeof halves);
+    for (unsigned i = 0; i < 32; i++) {
+        circle(i, 0.3 * cos(i * 0.7) + 0.1, 0.6 * sin(i * 0.7) - 0.2, 0.05 + 0.01 * (i % 5));
+    }
+    nav_sense(&table, p, M(0.2), &whole);
+    nav_sense_range(&table, p, M(0.2), 0, 16, &halves);
+    nav_sense_range(&table, p, M(0.2), 16, 16, &halves);
+    assert_int_equal(halves.near, whole.near);
+    assert_int_equal(halves.clearance_m, whole.clearance_m);
+    for (unsigned i = 0; i < 32; i++) {
+        if (whole.near & (1u << i)) {
+            assert_int_equal(halves.c_m[i], whole.c_m[i]);
+            assert_int_equal(halves.n[i].x, whole.n[i].x);
+        }
+    }
+    /* a removed entry is forgotten at once */
+    nav_sense_forget(&halves, 3);
+    assert_false(halves.near & (1u << 3));
 }
 
 static void test_floor_bound_is_alpha_h_over_closing_rate(void **state)
@@ -67,7 +92,7 @@ static void test_floor_bound_is_alpha_h_over_closing_rate(void **state)
     (void)state;
     bool limited;
     const fx_t margin = M(0.05);
-    sense.count = 1;
+    sense.near = 1u;
     /* obstacle ahead (+x): away vector points back to -x */
     sense.n[0].x = -FX_UNIT_ONE;
     sense.n[0].y = 0;
@@ -170,7 +195,7 @@ static void test_repulsion_is_zero_beyond_the_influence_distance(void **state)
     nav_begin(&nav);
     run_steps(&in, &ref, 2); /* planned, open field */
     /* an obstacle to the side, body clearance 0.1001 m (just beyond c* = 0.1) */
-    sense.count = 1;
+    sense.near = 1u;
     sense.c_m[0] = M(0.1001);
     sense.n[0].x = 0;
     sense.n[0].y = -FX_UNIT_ONE;
@@ -239,6 +264,7 @@ int main(void)
 #define T(f) cmocka_unit_test_setup(f, setup)
     const struct CMUnitTest tests[] = {
         T(test_sense_reports_body_clearance_of_near_obstacles_only),
+        T(test_sense_in_two_halves_equals_the_whole_table),
         T(test_floor_bound_is_alpha_h_over_closing_rate),
         T(test_auto_w_o_integrates_the_clearance_error_within_bounds),
         T(test_holds_still_until_the_first_plan_then_drives_toward_it),

@@ -63,16 +63,25 @@ typedef struct {
     fx_t w_o_min, w_o_max;/* auto's bounds */
 } nav_params_t;
 
-/* Obstacles within the sense range: body clearance and the unit vector from
- * the obstacle's nearest point to the robot. */
+/* Obstacles within the sense range, by table index: body clearance and the
+ * unit vector from the obstacle's nearest point to the robot. */
 typedef struct {
     fx_t c_m[PLANNER_MAX_OBSTACLES];
     fx_unit_vec2_t n[PLANNER_MAX_OBSTACLES];
-    uint8_t count;
+    uint32_t near;        /* bit i: entry i is within the sense range */
     fx_t clearance_m;     /* min body clearance, NAV_CLEARANCE_NONE_M if none near */
 } nav_sense_t;
 
+/* Table entries [first, first + count) sensed at pos (their slots and near
+ * bits rewritten); clearance_m then recomputed over every near entry. The
+ * robot senses its table in two halves on two ticks between planner steps
+ * (docs/navigation.md section 6) so that no 1 ms tick pays for all 32. */
+void nav_sense_range(const obstacle_table_t *table, fx_vec2_t pos, fx_t body_radius_m, unsigned first,
+                     unsigned count, nav_sense_t *out);
+/* The whole table at once (nav_sense_range over every entry). */
 void nav_sense(const obstacle_table_t *table, fx_vec2_t pos, fx_t body_radius_m, nav_sense_t *out);
+/* Forget entry i (removed from the table). */
+void nav_sense_forget(nav_sense_t *s, unsigned i);
 
 /* Section 6: v0 limited so that no near obstacle's body clearance falls
  * below margin; heading (cos, sin) Q2.30. *limited: a bound lowered v. */

@@ -42,18 +42,42 @@ static fx_t sat32(int64_t v)
     return v > INT32_MAX ? INT32_MAX : (v < INT32_MIN ? INT32_MIN : (fx_t)v);
 }
 
+static void update_clearance(nav_sense_t *s)
+{
+    s->clearance_m = NAV_CLEARANCE_NONE_M;
+    for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
+        if ((s->near & (1u << i)) != 0u && s->c_m[i] < s->clearance_m) {
+            s->clearance_m = s->c_m[i];
+        }
+    }
+}
+
+void nav_sense_forget(nav_sense_t *s, unsigned i)
+{
+    if (i < PLANNER_MAX_OBSTACLES) {
+        s->near &= ~(1u << i);
+        update_clearance(s);
+    }
+}
+
 void nav_sense(const obstacle_table_t *table, fx_vec2_t pos, fx_t body_radius_m, nav_sense_t *out)
+{
+    nav_sense_range(table, pos, body_radius_m, 0u, PLANNER_MAX_OBSTACLES, out);
+}
+
+void nav_sense_range(const obstacle_table_t *table, fx_vec2_t pos, fx_t body_radius_m, unsigned first,
+                     unsigned count, nav_sense_t *out)
 {
     /* an obstacle is far when even its bounding box is beyond the range: the
      * true distance is at least max(|dx| - hx, |dy| - hy) */
     const int64_t reach = (int64_t)body_radius_m + NAV_SENSE_RANGE_M;
-    out->count = 0;
-    out->clearance_m = NAV_CLEARANCE_NONE_M;
-    for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
+    const unsigned end = first + count > PLANNER_MAX_OBSTACLES ? PLANNER_MAX_OBSTACLES : first + count;
+    for (unsigned i = first; i < end; i++) {
         const obstacle_t *ob = &table->entry[i];
         int64_t hx, hy;
         fx_unit_vec2_t n;
         fx_t c;
+        out->near &= ~(1u << i);
         if (!ob->used) {
             continue;
         }
@@ -66,13 +90,11 @@ void nav_sense(const obstacle_table_t *table, fx_vec2_t pos, fx_t body_radius_m,
         if (c >= NAV_SENSE_RANGE_M) {
             continue;
         }
-        out->c_m[out->count] = c;
-        out->n[out->count] = n;
-        out->count++;
-        if (c < out->clearance_m) {
-            out->clearance_m = c;
-        }
+        out->c_m[i] = c;
+        out->n[i] = n;
+        out->near |= 1u << i;
     }
+    update_clearance(out);
 }
 
 /*
@@ -90,10 +112,13 @@ fx_t nav_floor_speed(const nav_sense_t *s, fx_t v0, fx_unit_t cos_th, fx_unit_t 
     if (v0 <= 0) {
         return v0;
     }
-    for (unsigned i = 0; i < s->count; i++) {
-        const int64_t k = -(((int64_t)s->n[i].x * cos_th + (int64_t)s->n[i].y * sin_th) >> 30);
-        const int64_t h = (int64_t)s->c_m[i] - margin_m - NAV_FLOOR_BUFFER_M;
-        int64_t ah;
+    for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
+        int64_t k, h, ah;
+        if ((s->near & (1u << i)) == 0u) {
+            continue;
+        }
+        k = -(((int64_t)s->n[i].x * cos_th + (int64_t)s->n[i].y * sin_th) >> 30);
+        h = (int64_t)s->c_m[i] - margin_m - NAV_FLOOR_BUFFER_M;
         if (k <= 0) {
             continue; /* moving away from it, or along it */
         }
@@ -250,10 +275,10 @@ static fx_t direction(const nav_t *nav, const nav_input_t *in, fx_vec2_t target)
     if (nav->escape_left_ms == 0u && in->w_o > 0 && in->params->target_m > NAV_C_MIN_M) {
         const int64_t inv0 = recip_q16(in->params->target_m);
         const int64_t krw = fx_mul(NAV_K_REP, in->w_o); /* <= 2.5 -> < 2^18 */
-        for (unsigned i = 0; i < in->sense->count; i++) {
+        for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
             const fx_t c = in->sense->c_m[i];
             int64_t inv, m, t;
-            if (c >= in->params->target_m) {
+            if ((in->sense->near & (1u << i)) == 0u || c >= in->params->target_m) {
                 continue; /* bounded: nothing beyond the influence distance */
             }
             inv = recip_q16(c > NAV_C_MIN_M ? c : NAV_C_MIN_M); /* <= 100 -> < 2^23 */

@@ -301,8 +301,12 @@ static void planner_step(robot_t *robot)
     }
     const fx_vec2_t goal = { robot->goal_x_m, robot->goal_y_m };
     const fx_vec2_t pos = { robot->odo.x_m, robot->odo.y_m };
-    /* body clearance of every near obstacle: the floor, NavStatus (section 6) */
-    nav_sense(&robot->obstacles, pos, robot->nav_params.body_radius_m, &robot->sense);
+    /* body clearance of every near obstacle (the floor, NavStatus; section
+     * 6): sensed in two halves on earlier ticks (robot_tick), here at once
+     * only when the planner runs too often for that */
+    if (robot->cfg.planner_divider < 3u) {
+        nav_sense(&robot->obstacles, pos, robot->nav_params.body_radius_m, &robot->sense);
+    }
     robot->nav.floor_active = false;
     if (robot->state != ROBOT_STATE_RUNNING) {
         return;
@@ -337,7 +341,7 @@ static void planner_step(robot_t *robot)
         const bool have_dir = planner_direction(&robot->obstacles, goal, robot->w_g, robot->w_o, pos, &dir);
         follower_step(&robot->cfg.follower, robot->follow_mode, have_dir, dir, robot->odo.theta_rad,
                       goal_distance(robot), &robot->follow);
-        if (robot->sense.count > 0u && !robot->follow.at_goal) {
+        if (robot->sense.near != 0u && !robot->follow.at_goal) {
             /* the clearance floor holds in paper and practical mode too;
              * the planner itself keeps the paper's point robot */
             fx_unit_t s, c;
@@ -467,6 +471,19 @@ void robot_tick(robot_t *robot)
     odometry_update(&robot->odo, &robot->odo_params, cr, cl);
 
     robot->planner_phase++;
+    /* the obstacle table's body clearances, half on each of two ticks
+     * between planner steps (3 and 6 ms after one with the default 10 ms),
+     * so that no tick pays for 32 distances on top of the planner */
+    if (robot->cfg.planner_divider >= 3u) {
+        const fx_vec2_t pos = { robot->odo.x_m, robot->odo.y_m };
+        if (robot->planner_phase == robot->cfg.planner_divider / 3u) {
+            nav_sense_range(&robot->obstacles, pos, robot->nav_params.body_radius_m, 0u,
+                            PLANNER_MAX_OBSTACLES / 2u, &robot->sense);
+        } else if (robot->planner_phase == 2u * robot->cfg.planner_divider / 3u) {
+            nav_sense_range(&robot->obstacles, pos, robot->nav_params.body_radius_m, PLANNER_MAX_OBSTACLES / 2u,
+                            PLANNER_MAX_OBSTACLES / 2u, &robot->sense);
+        }
+    }
     if (robot->planner_phase >= robot->cfg.planner_divider) {
         robot->planner_phase = 0;
         planner_step(robot);

@@ -235,6 +235,7 @@ static int on_obstacle_set(robot_t *robot, const can_frame_t *f, reject_reason_t
     ob.half_x_m = robot_raw_to_fx(m.half_x, 1000);
     ob.half_y_m = robot_raw_to_fx(m.half_y, 1000);
     obstacle_table_set(&robot->obstacles, m.index, &ob);
+    nav_sense_forget(&robot->sense, m.index); /* sensed again at the next sense tick */
     nav_request_plan(&robot->nav);
     return 0;
 }
@@ -261,6 +262,8 @@ static int on_obstacle_remove(robot_t *robot, const can_frame_t *f, reject_reaso
             return -1;
         }
         obstacle_table_clear(&robot->obstacles);
+        robot->sense.near = 0u;
+        robot->sense.clearance_m = NAV_CLEARANCE_NONE_M;
         nav_request_plan(&robot->nav);
         return 0;
     }
@@ -270,6 +273,7 @@ static int on_obstacle_remove(robot_t *robot, const can_frame_t *f, reject_reaso
         return -1;
     }
     (void)obstacle_table_remove(&robot->obstacles, m.index);
+    nav_sense_forget(&robot->sense, m.index);
     nav_request_plan(&robot->nav);
     return 0;
 }

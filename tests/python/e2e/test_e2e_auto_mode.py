@@ -30,16 +30,18 @@ import json
 import logging
 import math
 import os
+import re
 import signal
 import subprocess
 import threading
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import pytest
 
-from swipenav_host import synth
+from swipenav_host import protocol, synth
 
 from e2e_support import (IFACE, Recorder, SilFactory, assert_firmware_kept_time, cpu_seconds, mark, node_filters,
                          robot_config_number, tool, wait_alive)
@@ -68,11 +70,11 @@ class AutoRun:
     robotctl: dict[str, tuple[int, list[dict[str, Any]], str]]
 
 
-def robotctl(*args: str) -> tuple[int, list[dict[str, Any]], str]:
+def robotctl(*args: str, env: dict[str, str] | None = None) -> tuple[int, list[dict[str, Any]], str]:
     """(exit status, JSON lines, stderr) of robotctl for NODE on IFACE."""
     p = subprocess.run([tool("robotctl"), "--interface", "socketcan", "--channel", IFACE, "--node", str(NODE),
                         "--json", "--wait", "0.5", *args], stdin=subprocess.DEVNULL, capture_output=True, text=True,
-                       timeout=120)
+                       timeout=120, env=None if env is None else {**os.environ, **env})
     return p.returncode, [json.loads(ln) for ln in p.stdout.splitlines() if ln.startswith("{")], p.stderr
 
 
@@ -117,7 +119,14 @@ def auto_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
         initial_target = float(got_nav["clearance_target"])
         rec.send(NODE, "SetGoal", goal_x=GOAL[0], goal_y=GOAL[1])
         rec.send(NODE, "ObstacleSet", **BOX)
-        ctl = {"bounds": robotctl("nav", "--w-o-bounds", *(f"{b:g}" for b in W_O_BOUNDS)),
+        # a host whose DBC differs from the robot's in one signal (issue 11)
+        other_dbc = tmp / "other.dbc"
+        other_dbc.write_text(protocol.dbc_path().read_text().replace(
+            " SG_ w_g : 16|16@1+ (0.01,0) [0.01|500]", " SG_ w_g : 16|16@1+ (0.02,0) [0.02|500]", 1))
+        ctl = {"info": robotctl("info"),
+               # the same goal again: harmless, were it (wrongly) sent
+               "foreign_host": robotctl("goal", f"{GOAL[0]:g}", f"{GOAL[1]:g}", env={protocol.DBC_ENV: str(other_dbc)}),
+               "bounds": robotctl("nav", "--w-o-bounds", *(f"{b:g}" for b in W_O_BOUNDS)),
                # margin 0.3 above the robot's target 0.1: robotctl cannot see it, the firmware rejects it
                "reject": robotctl("nav", "--margin", "0.3"),
                "status": robotctl("status")}
@@ -169,6 +178,20 @@ def auto_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
             errf.close()
         factory.cleanup()
         rec.close()
+
+
+def test_e2e_robotctl_info_shows_the_sil_firmware_and_a_foreign_dbc_is_refused(auto_run: AutoRun) -> None:
+    rc, out, err = auto_run.robotctl["info"]
+    assert rc == 0, err
+    (fw,) = [e for e in out if e["event"] == "firmware"]
+    assert fw["same_protocol"] is True and fw["dbc_hash"] == f"{protocol.fingerprint():08x}"
+    version_h = (Path(__file__).resolve().parents[3] / "firmware" / "core" / "include" / "version.h").read_text()
+    parts = [re.search(rf"#define SWIPENAV_FW_VERSION_{k} (\d+)u", version_h).group(1)  # type: ignore[union-attr]
+             for k in ("MAJOR", "MINOR", "PATCH")]
+    assert fw["version"] == ".".join(parts)
+    rc, out, err = auto_run.robotctl["foreign_host"]
+    assert rc == 1 and not [e for e in out if e["event"] == "sent"], (out, err)
+    assert "refusing to send" in err and fw["dbc_hash"] in err
 
 
 def test_e2e_robotctl_nav_and_status_against_the_firmware(auto_run: AutoRun) -> None:
