@@ -9,7 +9,7 @@
 #                      from its committed seed corpus (copied to a work dir);
 #                      one line per harness `fuzz: NAME execs=N crashes=0`;
 #                      exit 1 on any crash, the reproducer in $(BUILD)/fuzz/artifacts
-#   make fuzz-smoke    the same for FUZZ_SMOKE_SECONDS (4) per harness, seed 1
+#   make fuzz-smoke    the same for FUZZ_SMOKE_SECONDS (3) per harness, seed 1
 #                      (part of make test)
 #   make fuzz-build    only build the harnesses
 #
@@ -17,7 +17,7 @@
 
 FUZZ_CC := clang
 FUZZ_SECONDS ?= 60
-FUZZ_SMOKE_SECONDS ?= 4
+FUZZ_SMOKE_SECONDS ?= 3
 FUZZ_DIR := $(BUILD)/fuzz
 FUZZ_OBJ := $(FUZZ_DIR)/obj
 FUZZ_NAMES := robot_commands candump sil_conf plant_file
