@@ -291,3 +291,23 @@ def test_sil_replans_a_truncated_path_once(golden_nav) -> None:
     g = golden_nav(SLALOM_SCENE)
     assert g.nav[-1].plans == 2  # the first 48 waypoints, then the remaining 41
     assert g.sil_nav[-1][1]["plans"] == g.nav[-1].plans
+
+
+def test_a_waypoint_switch_at_a_decision_point_is_taken_by_both_one_step_apart(golden_nav) -> None:
+    """nav_switch_robust: the reference crosses the switch radius of its first
+    waypoint by 4 um, the SIL one planner step later; the same waypoints and
+    switches, the paths then 2.5 mm apart (more than the 2 mm bound of the
+    scenes without such a point, well under the 4 mm of a 10 ms shift at
+    0.4 m/s)."""
+    g = golden_nav("nav_switch_robust")
+    assert path_deviation(g.sil.trace, g.ref) < 0.004
+    ts = np.array([r.t for r in g.nav])
+    k = np.array([r.waypoint_index for r in g.nav], dtype=float)
+    assert k.max() >= 1
+    for t, s in g.sil_nav:
+        if not near_change(ts, k, t, 0.1):
+            assert s["waypoint_index"] == ref_record_at(g, ts, t).waypoint_index, t
+        assert s["waypoint_count"] == ref_record_at(g, ts, t).waypoint_count or near_change(ts, k, t, 0.1)
+    obst, goal = obstacle_intervals(g.sc), final_goal(g.sc)
+    ms, mr = compute_metrics(g.sil.trace, obst, goal, 0.2), compute_metrics(g.ref, obst, goal, 0.2)
+    assert ms.reached_goal and mr.reached_goal and abs(ms.time_to_goal_s - mr.time_to_goal_s) <= NEAR_S
