@@ -83,8 +83,17 @@ TEST_C_TARGETS += test-c-unit
 # arithmetic shift; fx.h refuses to compile where that does not hold.
 CPPCHECK_FLAGS := --quiet --std=c99 --enable=warning,portability,performance --inline-suppr \
 	--error-exitcode=1 --suppress=shiftNegativeLHS --suppress=shiftTooManyBitsSigned
-.PHONY: lint-core
+# The MCU port too, in both of its configurations (the board image and the
+# QEMU variant), with the -D values port.mk passes.
+LINT_PORT_DIR := firmware/port/stm32f4
+LINT_PORT_DEFS := -DPORT_NODE_ID=0u -DPORT_CAN_BITRATE=500000u -DPORT_BUILD_ID=0u
+.PHONY: lint-core lint-port
 lint-core:
 	@echo "== cppcheck firmware/core"
 	@cppcheck $(CPPCHECK_FLAGS) $(CORE_INC) $(CORE_DIR)/src
-TEST_EXTRA_TARGETS += lint-core
+lint-port:
+	@echo "== cppcheck $(LINT_PORT_DIR) (board image and QEMU variant)"
+	@cppcheck $(CPPCHECK_FLAGS) -I$(LINT_PORT_DIR)/include $(CORE_INC) $(LINT_PORT_DEFS) $(LINT_PORT_DIR)/src
+	@cppcheck $(CPPCHECK_FLAGS) -I$(LINT_PORT_DIR)/include $(CORE_INC) $(LINT_PORT_DEFS) -DPORT_QEMU=1 \
+		$(LINT_PORT_DIR)/src
+TEST_EXTRA_TARGETS += lint-core lint-port

@@ -13,8 +13,9 @@
 #ifndef SWIPENAV_ROBOT_ASSERT_H
 #define SWIPENAV_ROBOT_ASSERT_H
 
-/* Does not return. */
-void robot_assert_failed(const char *file, int line, const char *expr);
+/* Does not return (GCC/Clang attribute, as fxmath.h's always_inline: the
+ * compilers this core is built with; it also tells cppcheck). */
+void robot_assert_failed(const char *file, int line, const char *expr) __attribute__((noreturn));
 
 #define ROBOT_ASSERT(cond)                                      \
     do {                                                        \

@@ -9,7 +9,7 @@
 #include <stdint.h>
 
 /* Does not return. */
-void port_fatal(const char *what, uint32_t a, uint32_t b);
+void port_fatal(const char *what, uint32_t a, uint32_t b) __attribute__((noreturn));
 
 /* Bytes of the stack ever used (startup.c paints it at reset). */
 uint32_t stack_high_water_bytes(void);
