@@ -67,6 +67,7 @@ class Scope:
     function: str
     start: str | None = None  # the scope begins at the first line containing this
     end: str | None = None    # ... and ends before the first line after it containing this
+    optional: bool = False    # a function that may not exist (yet): skipped when absent
 
 
 @dataclasses.dataclass(frozen=True)
@@ -174,9 +175,12 @@ def load_sites(path: Path) -> tuple[Build, list[Target]]:
         for s in raw_scopes:
             if not isinstance(s, dict):
                 raise InputError(f"{where}: each scope must be a table")
-            _check_keys(s, {"function", "from", "to"}, where)
+            _check_keys(s, {"function", "from", "to", "optional"}, where)
+            optional = s.get("optional", False)
+            if not isinstance(optional, bool):
+                raise InputError(f"{where}: 'optional' must be true or false")
             scopes.append(Scope(_take(s, "function", str, where), _take(s, "from", str, where, None),
-                                _take(s, "to", str, where, None)))
+                                _take(s, "to", str, where, None), optional))
         tests = _take(t, "tests", list, where)
         if not tests:
             raise InputError(f"{where}: 'tests' is empty")
@@ -488,6 +492,9 @@ def find_mutants(root: Path, build: Build, target: Target) -> tuple[list[Mutant]
     seen: set[tuple[int, int, str]] = set()
     for scope in target.scopes:
         fn = fns.get(scope.function)
+        if fn is None and scope.optional:
+            log.info("target %s: no %s() in %s (optional scope)", target.name, scope.function, target.file)
+            continue
         if fn is None:
             raise InputError(f"target {target.name}: no function {scope.function}() in {target.file}")
         lo, hi = fn.extent.start.offset, fn.extent.end.offset
