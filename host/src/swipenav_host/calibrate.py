@@ -6,7 +6,9 @@ near the frame's maximum). From all frames it collects the pen's core
 brightness, its size, the hue and saturation of its halo, and the brightest
 background pixels (outside a margin around the pen). The threshold v_min is
 put midway between the background's 99.9th percentile and the pen core's 5th
-percentile; the size range brackets the pen's (a motion streak is larger);
+percentile, and peak_min (the brightness a blob's brightest pixel must reach)
+up to 20 above it, below the pen's dimmest peak; the size range brackets the
+pen's (a motion streak is larger);
 the hue range covers the halo's for the "hsv" mode. The result is a TOML
 config (every other key unchanged from --config or the defaults).
 """
@@ -38,6 +40,7 @@ class CalibrationError(Exception):
 @dataclass
 class Calibration:
     v_min: int
+    peak_min: int
     min_diameter: float
     max_diameter: float
     hue_min: int
@@ -50,6 +53,7 @@ class Calibration:
 
 def learn(frames: list[np.ndarray], *, min_pen_v: int = 150) -> Calibration:
     pen_v: list[float] = []
+    pen_peak: list[float] = []
     bg_hi: list[float] = []
     diam: list[float] = []
     hues: list[np.ndarray] = []
@@ -78,6 +82,7 @@ def learn(frames: list[np.ndarray], *, min_pen_v: int = 150) -> Calibration:
         margin = int(max(6, 3 * d))
         near = cv2.dilate(blob.astype(np.uint8), np.ones((margin, margin), np.uint8)) > 0
         pen_v.append(float(np.percentile(v[blob], 5)))
+        pen_peak.append(float(vmax))
         bg = v[~near]
         frame_bg = float(np.percentile(bg, 99.9)) if bg.size else 0.0
         if bg.size:
@@ -99,6 +104,8 @@ def learn(frames: list[np.ndarray], *, min_pen_v: int = 150) -> Calibration:
             f"the pen (V about {pen:.0f}) is not brighter than the background (V up to {background:.0f}): "
             "lower the camera exposure or remove bright lights from the view")
     v_min = int(round((pen + background) / 2))
+    # the pen's core must reach peak_min: up to 20 above v_min, below the pen's dimmest peak
+    peak_min = int(max(v_min, min(v_min + 20, float(np.percentile(pen_peak, 5)) - 5, 250)))
     d = np.array(diam)
     min_d = max(0.002, float(np.percentile(d, 5)) * 0.5)
     max_d = min(0.5, max(float(np.percentile(d, 95)) * 4.0, min_d * 3))
@@ -120,7 +127,7 @@ def learn(frames: list[np.ndarray], *, min_pen_v: int = 150) -> Calibration:
             hue_min, hue_max, sat_min = 0, 179, 0
     else:
         hue_min, hue_max, sat_min = 0, 179, 0
-    return Calibration(v_min, round(min_d, 4), round(max_d, 4), hue_min, hue_max, sat_min, pen, background, len(pen_v))
+    return Calibration(v_min, peak_min, round(min_d, 4), round(max_d, 4), hue_min, hue_max, sat_min, pen, background, len(pen_v))
 
 
 def build_parser() -> ArgParser:
@@ -170,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         source.close()
         cal = learn(frames)
         d = cfg.detector
-        d.v_min, d.min_diameter, d.max_diameter = cal.v_min, cal.min_diameter, cal.max_diameter
+        d.v_min, d.peak_min, d.min_diameter, d.max_diameter = cal.v_min, cal.peak_min, cal.min_diameter, cal.max_diameter
         d.hue_min, d.hue_max, d.sat_min = cal.hue_min, cal.hue_max, cal.sat_min
         if args.mode:
             d.mode = args.mode

@@ -41,6 +41,10 @@ class DetectorConfig:
     #: hue_min > hue_max wraps through red.
     mode: str = "brightness"
     v_min: int = 220
+    #: A blob counts only if its brightest pixel (max of B, G, R) reaches
+    #: peak_min: a pen's core saturates, a surface that auto-exposure brings
+    #: to v_min only just crosses it. 0: v_min + 20 (at most 250).
+    peak_min: int = 0
     hue_min: int = 0
     hue_max: int = 179
     sat_min: int = 0
@@ -287,6 +291,8 @@ def validate(cfg: DaemonConfig) -> DaemonConfig:
     d, s, p, c, n = cfg.detector, cfg.swipe, cfg.policy, cfg.capture, cfg.can
     _check(d.mode in ("brightness", "hsv"), "detector.mode", d.mode, '"brightness" or "hsv"')
     _check(1 <= d.v_min <= 255, "detector.v_min", d.v_min, "an integer 1..255")
+    _check(d.peak_min == 0 or d.v_min <= d.peak_min <= 255, "detector.peak_min", d.peak_min,
+           f"0 (automatic) or an integer {d.v_min}..255 (detector.v_min..255)")
     _check(0 <= d.hue_min <= 179, "detector.hue_min", d.hue_min, "an integer 0..179 (OpenCV hue)")
     _check(0 <= d.hue_max <= 179, "detector.hue_max", d.hue_max, "an integer 0..179 (OpenCV hue)")
     _check(0 <= d.sat_min <= 255, "detector.sat_min", d.sat_min, "an integer 0..255")

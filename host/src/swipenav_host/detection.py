@@ -48,6 +48,7 @@ class PenDetector:
         self._hsv_wraps = cfg.hue_min > cfg.hue_max
         self.mask: np.ndarray | None = None  # last cleaned mask (working resolution)
         self.scale = 1  # full-resolution pixels per working pixel, last frame
+        self.peak_min = cfg.peak_min or max(cfg.v_min, min(cfg.v_min + 20, 250))
 
     def pooling_levels(self, width: int) -> int:
         levels = 0
@@ -128,6 +129,8 @@ class PenDetector:
                 fill = area / max(rw * rh, 1.0)
                 if fill < cfg.min_fill:
                     continue
+            if frame[y * s:(y + bh) * s, x * s:(x + bw) * s].max() < self.peak_min:
+                continue  # only just over v_min: lit surroundings, not the pen's core
             cx = x + m["m10"] / area
             cy = y + m["m01"] / area
             # centre of working pixel (i + 0.5) maps to full-res s*(i + 0.5) - 0.5

@@ -63,6 +63,8 @@ class Track:
     hits: int = 0
     latched: int = 0  # +1 after a right swipe, -1 after a left one, 0 free
     area: float = 0.0
+    svx: float = 0.0  # velocity smoothed over 1/30 s (pixels/s)
+    svy: float = 0.0
 
     @property
     def x(self) -> float:
@@ -136,21 +138,27 @@ class SwipeClassifier:
         for ti, tr in enumerate(self.tracks):
             px, py = tr.predict(t)
             dt = t - tr.last_t
-            # gate_base is the slack of one 30 fps frame: it grows with the
-            # time since the track was seen (a slower camera, a dropout)
-            gate = cfg.gate_base * W * max(1.0, dt * 30.0) + cfg.gate_speed * math.hypot(tr.vx, tr.vy) * dt
+            # gate_base is the slack of one 30 fps frame: a slower camera's is larger
+            gate = (cfg.gate_base * W * max(1.0, self.frame_period * 30.0)
+                    + cfg.gate_speed * math.hypot(tr.vx, tr.vy) * dt)
+            narrow = gate
             if tr.hits < 3 or len(tr.history) == 2:
                 # new, or just set off from a stop: its speed is not known yet
                 gate += cfg.gate_young * W
             for ci, c in enumerate(candidates):
                 d = math.hypot(c.x - px, c.y - py)
-                if d <= gate:
-                    pairs.append((d, ti, ci))
+                if d > gate:
+                    continue
+                if d > narrow and tr.hits < 3 and not 0.25 * tr.area <= c.area <= 4.0 * tr.area:
+                    # a far jump of a new track onto a blob of another size:
+                    # another object (specks at the threshold hop about)
+                    continue
+                pairs.append((d, ti, ci))
         pairs.sort()
         used_t: set[int] = set()
         used_c: set[int] = set()
         updated: list[Track] = []
-        still_owner: set[int] = set()  # blobs that went to a track of a still light
+        owner_area: dict[int, float] = {}  # blob -> area of the established track that took it
         seen_t: set[int] = set()
         for d, ti, ci in pairs:
             if ti in used_t:
@@ -159,10 +167,10 @@ class SwipeClassifier:
             seen_t.add(ti)
             if ci in used_c:
                 tr = self.tracks[ti]
-                if (first and ci in still_owner and tr.last_frame == frame - 1
-                        and math.hypot(tr.vx, tr.vy) >= cfg.still_speed * W):
-                    # a moving pen merged with a still light: share the blob
-                    # rather than jump to a worse one (back onto another light)
+                if first and self._merged(candidates[ci], owner_area.get(ci), tr) and tr.last_frame == frame - 1:
+                    # the pen merged with a light (passing over it, or setting
+                    # off beside it): share the blob rather than stall or jump
+                    # to a worse one (back onto another light)
                     used_t.add(ti)
                     self._observe(tr, frame, t, candidates[ci])
                     updated.append(tr)
@@ -170,20 +178,20 @@ class SwipeClassifier:
             used_t.add(ti)
             used_c.add(ci)
             tr = self.tracks[ti]
-            if len(tr.history) <= 1 and tr.hits >= 3 and candidates[ci].area > 1.3 * tr.area:
-                still_owner.add(ci)  # and grown: something merged with it
+            if tr.hits >= 3:
+                owner_area[ci] = tr.area
             self._observe(tr, frame, t, candidates[ci])
             updated.append(tr)
         # a moving track, seen in the previous frame, whose blob merged with
         # another one right where it was predicted (the pen passing over a
         # lamp) shares that blob for this frame instead of stalling
-        # (or farther, within its gate, when the blob went to the track of a
-        # still light: the pen merging with a lamp as it passes)
+        # (or farther, within its gate, when the blob grew on the track that
+        # took it: the pen merging with a lamp as it passes)
         for d, ti, ci in pairs:
             tr = self.tracks[ti]
             if ti in used_t or tr.last_frame != frame - 1 or math.hypot(tr.vx, tr.vy) < cfg.still_speed * W:
                 continue
-            if d > cfg.gate_base * W and ci not in still_owner:
+            if d > cfg.gate_base * W and not self._merged(candidates[ci], owner_area.get(ci), tr):
                 continue
             used_t.add(ti)
             self._observe(tr, frame, t, candidates[ci])
@@ -221,6 +229,12 @@ class SwipeClassifier:
             events.append(self._emit(tr, frame, t, dx, dur, speed))
         return events
 
+    @staticmethod
+    def _merged(c: Candidate, owner_area: float | None, tr: Track) -> bool:
+        """Is blob c (taken by a track of owner_area) the merge of that
+        track's light with tr's? It holds about both areas."""
+        return owner_area is not None and c.area > owner_area + 0.5 * tr.area and c.area > 1.15 * tr.area
+
     # ------------------------------------------------------------------
     def _observe(self, tr: Track, frame: int, t: float, c: Candidate) -> None:
         cfg = self.cfg
@@ -229,13 +243,18 @@ class SwipeClassifier:
             # velocity from the current and the previous state (paper 2.2)
             tr.vx = (c.x - tr.x) / dt
             tr.vy = (c.y - tr.y) / dt
+            # for the stop test, smoothed over 1/30 s: at 60 fps a pixel of
+            # centroid jitter is already a tenth of a width per second
+            a = min(1.0, dt * 30.0)
+            tr.svx += a * (tr.vx - tr.svx)
+            tr.svy += a * (tr.vy - tr.svy)
         tr.history.append((frame, t, c.x, c.y))
         tr.last_t, tr.last_frame = t, frame
         tr.hits += 1
         # smoothed: a blob shared in a merge must not make two tracks equal
         tr.area = 0.7 * tr.area + 0.3 * c.area
-        speed = math.hypot(tr.vx, tr.vy) / self.width
-        reversed_ = tr.latched != 0 and tr.vx * tr.latched < 0 and abs(tr.vx) / self.width >= cfg.still_speed
+        speed = math.hypot(tr.svx, tr.svy) / self.width
+        reversed_ = tr.latched != 0 and tr.svx * tr.latched < 0 and abs(tr.svx) / self.width >= cfg.still_speed
         if speed < cfg.still_speed or reversed_:
             # the pen stopped (or turned back): a stroke ends here and the
             # next one starts from this point
