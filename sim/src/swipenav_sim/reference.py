@@ -426,6 +426,8 @@ class RobotModel:
         self.clearance_target_m = nav.fx_float(self.params.clearance_target)
         self.navigator = nav.Navigator(cfg.planner_divider)
         self.floor_active = False
+        # section 6, Sensing: the latest (c_i, n_i) of each table entry, by index
+        self.sensed: dict[int, tuple[float, float, float]] = {}
         self.ref_r = self.ref_l = 0.0
         self.rejects = 0
         self.reset_requested = False  # the simulator resets odometry and PI
@@ -480,6 +482,7 @@ class RobotModel:
             self.obstacles[i] = Obst(int(s["shape"]), float(s["x"]), float(s["y"]),
                                      float(s["half_x"]), float(s["half_y"]))
             self.table[i] = nav.TableEntry.from_signals(int(s["shape"]), s["x"], s["y"], s["half_x"], s["half_y"])
+            self.sensed.pop(i, None)  # a rewritten entry is forgotten until its next sense tick
             self._table_changed()
         elif name == "ObstacleRemove":
             if s["all"]:
@@ -487,9 +490,11 @@ class RobotModel:
                     return self._reject()
                 self.obstacles.clear()
                 self.table.clear()
+                self.sensed.clear()
             elif int(s["index"]) in self.obstacles:
                 del self.obstacles[int(s["index"])]
                 del self.table[int(s["index"])]
+                self.sensed.pop(int(s["index"]), None)
             else:
                 return self._reject()
             self._table_changed()
@@ -569,6 +574,17 @@ class RobotModel:
             self._table_changed()  # a new body radius / margin / target replans
         return True
 
+    def sense_tick(self, phase: int, x: float, y: float) -> None:
+        """Section 6, Sensing: at the ticks of planner phase D / 3 and 2 D / 3,
+        half the table each, from that tick's odometry pose."""
+        entries = nav.sense_phase_entries(phase, self.cfg.planner_divider)
+        if entries is None:
+            return
+        r_b = nav.fx_float(self.params.body_radius)
+        for i in entries:
+            if i in self.table:
+                self.sensed[i] = nav.sense_entry(self.table[i], r_b, x, y)
+
     def watchdog(self) -> None:
         if self.watchdog_armed and self.heartbeat_ok and \
                 self.time_ms - self.last_heartbeat_ms >= self.cfg.heartbeat_timeout_ms:
@@ -587,7 +603,10 @@ class RobotModel:
             self.w_g, self.staged_w_g = self.staged_w_g, None
         r_b, margin, target, w_lo, w_hi = self.params.floats()
         table = sorted(self.table.items())
-        sensed = nav.sense([e for _, e in table], r_b, x, y)
+        if nav.sense_phase_entries(cfg.planner_divider // 3, cfg.planner_divider) is None:
+            sensed = nav.sense([e for _, e in table], r_b, x, y)  # D < 3: the whole table here
+        else:
+            sensed = nav.sensed_from([self.sensed[i] for i, _ in table if i in self.sensed])
         self.clearance_m = sensed.clearance
         self.floor_active = False
         if self.state != STATE_RUNNING or self.goal is None:
@@ -745,6 +764,7 @@ def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantPa
         # robot tick k: odometry, planner + follower every planner_divider ticks, PI
         robot.time_ms = k
         odo.update(plant.encoder_counts())
+        robot.sense_tick(k % cfg.planner_divider, odo.x, odo.y)
         if k % cfg.planner_divider == 0:
             robot.plan(odo.x, odo.y, odo.theta)
             if nav_log is not None:

@@ -141,14 +141,36 @@ class Sensed:
 
 
 def sense(table: Sequence[TableEntry], body_radius: float, px: float, py: float) -> Sensed:
-    near: list[tuple[float, float, float]] = []
-    for ob in table:
-        d, nx, ny = obstacle_distance(ob, px, py)
-        c = d - body_radius
-        if c < NAV_SENSE_RANGE:
-            near.append((c, nx, ny))
-    clearance = min((c for c, _, _ in near), default=CLEARANCE_NONE)
-    return Sensed(near, clearance)
+    """Every entry sensed from one pose (what the planner step sees when the
+    whole table is sensed at once)."""
+    return sensed_from([sense_entry(ob, body_radius, px, py) for ob in table])
+
+
+def sense_entry(ob: TableEntry, body_radius: float, px: float, py: float) -> tuple[float, float, float]:
+    """(c_i, nx, ny) of one entry from one pose."""
+    d, nx, ny = obstacle_distance(ob, px, py)
+    return d - body_radius, nx, ny
+
+
+def sensed_from(values: Sequence[tuple[float, float, float]]) -> Sensed:
+    """The planner step's view of the latest sensed entries: the near ones
+    and the reported clearance."""
+    near = [v for v in values if v[0] < NAV_SENSE_RANGE]
+    return Sensed(near, min((c for c, _, _ in near), default=CLEARANCE_NONE))
+
+
+def sense_phase_entries(phase: int, divider: int) -> range | None:
+    """Section 6, Sensing: the table entries sensed at the tick of this
+    planner phase (ticks since the last planner step): 0-15 at D / 3,
+    16-31 at 2 D / 3; None at other phases (and always for D < 3, where
+    the planner step senses the whole table)."""
+    if divider < 3:
+        return None
+    if phase == divider // 3:
+        return range(0, 16)
+    if phase == 2 * divider // 3:
+        return range(16, 32)
+    return None
 
 
 def floor_speed(v0: float, near: Sequence[tuple[float, float, float]], theta: float,

@@ -160,6 +160,33 @@ def test_auto_w_o_climbs_when_close_sinks_when_clear_and_stays_in_its_bounds() -
     assert N.auto_w_o(4.99, 0.1, -0.5, 0.01, 0.2, 5.0) == 5.0
 
 
+def test_the_table_is_sensed_in_halves_3_and_6_ms_after_the_planner_step() -> None:
+    assert N.sense_phase_entries(3, 10) == range(0, 16) and N.sense_phase_entries(6, 10) == range(16, 32)
+    assert all(N.sense_phase_entries(p, 10) is None for p in (0, 1, 2, 4, 5, 7, 8, 9))
+    assert all(N.sense_phase_entries(p, 2) is None for p in (0, 1))  # D < 3: all at the planner step
+    m = model()
+
+    def put(i: int, x: float) -> None:
+        assert m.on_frame(protocol.encode(NODE, "ObstacleSet", {"index": i, "shape": 0, "x": x, "y": 0.0,
+                                                                  "half_x": 0.1, "half_y": 0.0}))
+    put(2, 0.6)
+    put(20, 0.9)
+    m.sense_tick(3, 0.0, 0.0)
+    assert set(m.sensed) == {2}
+    m.sense_tick(6, 0.0, 0.0)
+    assert set(m.sensed) == {2, 20}
+    m.sense_tick(6, 0.7, 0.0)  # a later pose, entries 16-31 only
+    assert m.sensed[2][0] == pytest.approx(0.5 - BODY, abs=1e-4)
+    assert m.sensed[20][0] == pytest.approx(0.1 - BODY, abs=1e-4)
+    put(20, 2.0)  # rewritten: forgotten until its next sense tick
+    assert set(m.sensed) == {2}
+    m.plan(0.0, 0.0, 0.0)
+    assert m.clearance_m == pytest.approx(0.5 - BODY, abs=1e-4)  # the minimum over the entries sensed
+    assert m.on_frame(protocol.encode(NODE, "ObstacleRemove", {"index": 0, "all": 1}))
+    m.plan(0.0, 0.0, 0.0)
+    assert m.sensed == {} and m.clearance_m == N.CLEARANCE_NONE
+
+
 # ---------------------------------------------------------------- closed loop
 
 def scene(obstacles: list[dict], goal: tuple[float, float], duration: float = 30.0, timeline=None,
