@@ -7,10 +7,18 @@
  * overflow runs into the reserved region under 0x20000000 and raises a bus
  * fault instead of silently overwriting variables. The RAM footprint is the
  * end of .bss minus the start of SRAM (reported by make bench).
+ *
+ * Stack reservation 2,560 B: about 1.5 x the static worst case of the real
+ * image, 1,736 B (tools/stack_usage.py over -fstack-usage/-fcallgraph-info:
+ * main -> robot_tick -> planner_direction 864 B, plus the four interrupt
+ * handlers nested and a HardFault frame; make port-bench reports it). The
+ * margin covers what the static analysis cannot see (compiler changes,
+ * a deeper call added). The QEMU image links with the same reservation
+ * (its static worst 1,992 B, high-water mark printed by its run ~1.6 KB).
  */
 ENTRY(Reset_Handler)
 
-STACK_SIZE = DEFINED(STACK_SIZE) ? STACK_SIZE : 4096;
+STACK_SIZE = DEFINED(STACK_SIZE) ? STACK_SIZE : 2560;
 
 MEMORY
 {

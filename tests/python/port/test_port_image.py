@@ -99,6 +99,9 @@ def test_port_static_worst_case_stack_fits_the_stack_reservation(images):
     assert res["main_path"][0].startswith("Reset_Handler")
     assert {r["handler"] for r in res["interrupts"]} == set(stack_usage.DEFAULT_ISRS)
     assert 256 < res["worst_stack_bytes"] <= reserved
+    # the reservation is about 1.5 x the static worst case (stm32f4.ld): enough
+    # headroom for what the analysis cannot see, not the 2.4 x it once was
+    assert 1.4 * res["worst_stack_bytes"] <= reserved <= 1.6 * res["worst_stack_bytes"]
 
 
 def test_port_stack_analysis_reads_push_and_sub_sp_from_disassembly():

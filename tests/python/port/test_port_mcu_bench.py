@@ -17,11 +17,21 @@ def test_port_bench_rows_carry_every_mode_and_the_budgets(qemu_run):
     assert len(by) == len(rows)  # names unique
     for mode in ("paper", "robust", "auto"):
         assert by[f"thumb2_instructions_per_planner_tick_32_near_{mode}"]["budget"] == 8400
+        # a sense tick is not a velocity-only tick: it has the whole tick's budget
+        assert by[f"thumb2_instructions_per_sense_tick_32_near_{mode}"]["budget"] == 8400
         assert by[f"thumb2_instructions_per_velocity_tick_32_near_{mode}"]["budget"] == 1700
         assert by[f"thumb2_instructions_per_navstatus_tick_32_near_{mode}"]["budget"] == 1700
-        assert (by[f"thumb2_instructions_per_planner_tick_32_near_{mode}_mean"]["value"]
-                <= by[f"thumb2_instructions_per_planner_tick_32_near_{mode}"]["value"])
+        for kind in ("planner", "sense", "velocity"):
+            assert (by[f"thumb2_instructions_per_{kind}_tick_32_near_{mode}_mean"]["value"]
+                    <= by[f"thumb2_instructions_per_{kind}_tick_32_near_{mode}"]["value"])
     assert by["thumb2_instructions_per_planner_tick_32_obstacles"]["budget"] == 8400
+    assert by["thumb2_instructions_per_sense_tick_32_obstacles"]["budget"] == 8400
+    assert by["thumb2_instructions_per_velocity_tick"]["budget"] == 1700
+    # the headline row is the worst tick of any kind in any mode
+    worst_tick = by["thumb2_instructions_worst_tick_32_near"]
+    assert worst_tick["budget"] == 8400
+    assert worst_tick["value"] == max(by[f"thumb2_instructions_per_{k}_tick_32_near_{m}"]["value"]
+                                      for k in ("planner", "sense", "velocity") for m in ("paper", "robust", "auto"))
     # the worst plan is the costliest case, and its rate follows from the ticks
     cases = {n: r["value"] for n, r in by.items()
              if n.startswith("guide_plan_") and n.endswith("_instructions") and "worst" not in n}
@@ -30,25 +40,33 @@ def test_port_bench_rows_carry_every_mode_and_the_budgets(qemu_run):
     assert worst["value"] == max(cases.values()) and worst["case"] in {n[11:-13] for n in cases}
     modes = ("paper", "robust", "auto")
     planner = max(by[f"thumb2_instructions_per_planner_tick_32_near_{m}"]["value"] for m in modes)
+    sense = max(by[f"thumb2_instructions_per_sense_tick_32_near_{m}"]["value"] for m in modes)
     velocity = max(by[f"thumb2_instructions_per_velocity_tick_32_near_{m}"]["value"] for m in modes)
     rate = by["guide_plans_per_second_168mhz_estimate"]["value"]
-    assert rate == pytest.approx((168000 - (planner + 9 * velocity) / 10) * 1000 / worst["value"], abs=0.05)
+    # per 10 ms: one planner tick, two sense ticks, seven velocity-only ticks
+    assert rate == pytest.approx((168000 - (planner + 2 * sense + 7 * velocity) / 10) * 1000 / worst["value"],
+                                 abs=0.05)
     assert by["guide_plan_worst_latency_ms_168mhz_estimate"]["value"] == pytest.approx(1000 / rate, rel=0.01)
     slice_budget = by["guide_plan_worst_slice_instructions"]["budget"]
-    assert slice_budget == 168000 - max(planner, 8400)
+    assert slice_budget == 168000 - max(planner, sense, 8400)
     assert by["guide_plan_worst_slices"]["value"] > 100
 
 
 def test_port_plan_rate_is_the_second_left_by_the_ticks_over_one_plan():
-    assert mcu_bench.background_per_ms(8400, 1700) == 168000 - (8400 + 9 * 1700) / 10
-    assert mcu_bench.plans_per_second(16_563_000, 8400, 1700) == pytest.approx(10.0)
-    # heavier ticks leave less
-    assert (mcu_bench.plans_per_second(10_000_000, 16000, 1700)
-            < mcu_bench.plans_per_second(10_000_000, 8000, 1700))
+    assert mcu_bench.background_per_ms(8400, 6000, 1700) == 168000 - (8400 + 2 * 6000 + 7 * 1700) / 10
+    assert mcu_bench.plans_per_second(16_477_000, 8400, 6000, 1700) == pytest.approx(10.0)
+    # heavier ticks leave less, sense ticks included
+    assert (mcu_bench.plans_per_second(10_000_000, 16000, 6000, 1700)
+            < mcu_bench.plans_per_second(10_000_000, 8000, 6000, 1700))
+    assert (mcu_bench.plans_per_second(10_000_000, 8000, 8000, 1700)
+            < mcu_bench.plans_per_second(10_000_000, 8000, 6000, 1700))
+    # with a divider below 3 the planner step senses the whole table itself: no sense tick
+    assert mcu_bench.sense_ticks_per_period(10) == 2 and mcu_bench.sense_ticks_per_period(2) == 0
+    assert mcu_bench.background_per_ms(8400, 6000, 1700, 2) == 168000 - (8400 + 1700) / 2
     with pytest.raises(fwtools.ToolError):
-        mcu_bench.plans_per_second(0, 8400, 1700)
+        mcu_bench.plans_per_second(0, 8400, 6000, 1700)
     with pytest.raises(fwtools.ToolError):
-        mcu_bench.background_per_ms(8400, 1700, 0)
+        mcu_bench.background_per_ms(8400, 6000, 1700, 0)
 
 
 def test_port_bench_refuses_a_run_without_the_plan_lines(qemu_run):

@@ -2,10 +2,12 @@
 core on the built-in scenario and prints its result (run_qemu.py)."""
 from __future__ import annotations
 
+import re
 import subprocess
 
 import pytest
 
+import fwtools
 import run_qemu
 import stack_usage
 
@@ -52,8 +54,12 @@ def test_port_tick_cost_is_measured_with_32_obstacles(qemu_run):
     b = {k: int(v) for k, v in qemu_run.fields("BENCH").items()}
     assert b["obstacles"] == 32 and b["ticks"] == 1000
     assert b["planner_ticks"] * b["divider"] == b["ticks"]
-    assert b["planner_ticks"] + b["velocity_ticks"] == b["ticks"]
+    # per planner period of 10 ticks: one planner tick, two sense ticks, seven velocity-only ticks
+    assert b["sense_ticks"] == 2 * b["planner_ticks"] and b["velocity_ticks"] == 7 * b["planner_ticks"]
+    assert b["planner_ticks"] + b["sense_ticks"] + b["velocity_ticks"] == b["ticks"]
     assert 0 < b["velocity_mean"] <= b["velocity_max"] < b["planner_mean"] <= b["planner_max"]
+    # 32 obstacles 2 m off: a sense tick pays for 16 bounding-box tests and no distance
+    assert b["velocity_mean"] < b["sense_mean"] <= b["sense_max"] < b["planner_mean"]
     # 32 obstacles cost far more than the velocity loop (each is a distance,
     # a unit vector and a 1/d^2 term)
     assert b["planner_mean"] > 3 * b["velocity_mean"]
@@ -79,27 +85,63 @@ def test_port_robust_and_auto_reach_the_goal_through_the_corridor_with_all_32_ob
         assert int(n["nav_status"]) > 0
 
 
+def _ints(fields: dict[str, str]) -> dict[str, int]:
+    return {k: int(v) for k, v in fields.items() if v.isdigit()}
+
+
 def test_port_tick_cost_of_every_mode_is_measured_in_the_corridor(qemu_run):
-    bench = {m: {k: int(v) for k, v in f.items() if v.isdigit()}
-             for m, f in qemu_run.records("BENCHNAV", "mode").items()}
-    assert set(bench) == {"paper", "robust", "auto"}
-    prof = {k: int(v) for k, v in qemu_run.fields("PROFILENAV").items()}
+    bench = {m: _ints(f) for m, f in qemu_run.records("BENCHNAV", "mode").items()}
+    slices = {m: _ints(f) for m, f in qemu_run.records("SLICENAV", "mode").items()}
+    assert set(bench) == set(slices) == {"paper", "robust", "auto"}
+    prof = _ints(qemu_run.fields("PROFILENAV"))
     # sensing 32 obstacles in range costs at least their 32 exact distances
     assert prof["near"] == 32 and prof["nav_sense"] > 32 * prof["obstacle_distance"] > 0
     assert prof["nav_sense_none_near"] < prof["nav_sense"] // 4  # far obstacles cost a box test only
+    # a sense tick's half: 16 distances and the minimum over the table, about half the whole
+    assert prof["half_near"] == 16 and 16 * prof["obstacle_distance"] < prof["nav_sense_half"] < 0.6 * prof["nav_sense"]
     paper_gradient = int(qemu_run.fields("PROFILE")["planner_direction_32"])
     for mode, b in bench.items():
-        # one planner tick in ten; the run ends on any tick
-        assert b["planner_ticks"] > 0 and abs(b["velocity_ticks"] - 9 * b["planner_ticks"]) <= 9
-        assert 0 < b["velocity_mean"] <= b["velocity_max"] < b["planner_mean"] <= b["planner_max"]
-        assert b["navstatus_ticks"] > 0 and b["navstatus_max"] <= b["velocity_max"]
-        # with 32 obstacles in range the sensing is part of every planner tick
-        assert b["near_at_max"] == 32 and b["planner_max"] > prof["nav_sense"]
-    # paper pays its gradient sum on top of the sensing; robust/auto do not
-    assert bench["paper"]["planner_max"] > bench["robust"]["planner_max"] + paper_gradient // 2
+        # per 10 ticks one planner, two sense and seven velocity-only ticks; the run ends on any tick
+        assert b["planner_ticks"] > 0 and abs(b["sense_ticks"] - 2 * b["planner_ticks"]) <= 2
+        assert abs(b["velocity_ticks"] - 7 * b["planner_ticks"]) <= 7
+        assert 0 < b["velocity_mean"] <= b["velocity_max"] < b["sense_mean"] <= b["sense_max"]
+        assert b["planner_mean"] <= b["planner_max"]
+        s = slices[mode]
+        assert s["navstatus_ticks"] > 0 and s["navstatus_max"] <= b["velocity_max"]
+        # the sense ticks pay for the distances, at most 16 at a time (paper's
+        # worst one came with 14 of its half near, robust's and auto's with 16)
+        assert 14 <= b["sense_near_at_max"] <= 16 and b["sense_max"] > 14 * prof["obstacle_distance"]
+        assert bench[mode]["sense_near_at_max"] == 16 or mode == "paper"
+        assert b["near_at_max"] >= 30  # the worst planner tick ran with the corridor round the robot
     for mode in ("robust", "auto"):
-        # the plan's slices ran between the ticks, each bounded
-        assert 0 < bench[mode]["slice_max"] < 168000
+        # the planner tick no longer pays for the 32 distances ...
+        assert bench[mode]["planner_max"] < prof["nav_sense"]
+        # ... and the plan's slices ran between the ticks, each bounded
+        assert 0 < slices[mode]["slice_max"] < 168000
+    # paper pays its gradient sum on top; robust/auto do not
+    assert bench["paper"]["planner_max"] > bench["robust"]["planner_max"] + paper_gradient // 2
+
+
+def test_port_tick_phases_put_the_sensing_on_phases_three_and_six(qemu_run):
+    """The scenario sorts ticks by the planner phase they leave (robot_tick):
+    the per-phase worst cases confirm that the two heavy non-planner phases
+    are exactly the two it calls sense ticks, so no sense tick is counted as
+    a velocity-only one."""
+    phases = qemu_run.records("PHASES", "run")
+    assert set(phases) == {"bench", "paper", "robust", "auto"}
+    divider = int(qemu_run.fields("BENCH")["divider"])
+    sense = {divider // 3, 2 * divider // 3}
+    for run, f in phases.items():
+        worst = [int(v) for v in f["phase_max"].split(",")]
+        assert len(worst) == divider, run
+        others = [w for ph, w in enumerate(worst) if ph not in sense and ph != 0]
+        assert min(worst[ph] for ph in sense) > max(others), (run, worst)
+        for kind in ("planner", "sense", "velocity"):
+            assert re.fullmatch(r"-|S?P?V?H?N?O?", f[f"{kind}_frames"]), f
+    for run in ("paper", "robust", "auto"):
+        b = _ints(qemu_run.records("BENCHNAV", "mode")[run])
+        worst = [int(v) for v in phases[run]["phase_max"].split(",")]
+        assert worst[0] == b["planner_max"] and max(worst[ph] for ph in sense) == b["sense_max"]
 
 
 def test_port_guide_plan_worst_cases_exhaust_both_levels_or_go_round_the_cup(qemu_run):
@@ -126,6 +168,9 @@ def test_port_measured_stack_stays_under_the_static_worst_case(images, qemu_run)
                                "q_motor", "q_print"], ["SysTick_Handler"])
     used = int(qemu_run.fields("STACK")["high_water_bytes"])
     assert 0 < used <= res["worst_stack_bytes"]
+    # and well below the reservation the image links with (stm32f4.ld)
+    syms = fwtools.symbols(images["qemu"])
+    assert used < 0.75 * (syms["_estack"].addr - syms["_sstack"].addr)
 
 
 def test_port_run_qemu_reports_a_failing_or_hung_guest(tmp_path):

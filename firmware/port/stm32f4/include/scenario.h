@@ -12,10 +12,10 @@
  * reason nothing_selected, telemetry present with this node's ids.
  * Phase "bench": 32 obstacles in two rows 2 m off the path (none within the
  * sense range), paper mode, 1000 ticks timed with the caller's counter,
- * sorted into planner ticks and velocity-loop-only ticks.
+ * sorted by kind (scenario_tick_kind_t: planner, sense, velocity-only).
  * Phase "nav", once per mode (paper, robust, auto): a corridor of 32
  * circles round the robot (scenario.c: load_corridor), driven to the goal;
- * every tick timed, planner and velocity ticks apart, and the background
+ * every tick timed and sorted by kind, and the background
  * slices (the guide plan) run after each tick as the real image's main loop
  * runs them (SCENARIO_MS_BUDGET). Checks (robust, auto): goal reached, a
  * plan, body clearance >= the floor, all 32 obstacles within the sense
@@ -25,15 +25,19 @@
  * slice timed; checks the result (no path / a path round the cup).
  *
  * Output, one line each (integers and 4-decimal fixed point, no float;
- * every tag but BENCH, BENCHNAV, PROFILE*, PLANCOST must equal the native
- * build's, which has no counter and prints none of those):
+ * every tag but BENCH*, SLICENAV, PHASES, PROFILE*, PLANCOST must equal the
+ * native build's, which has no counter and prints none of those):
  *   SCENARIO node=.. state=.. t_ms=.. x=.. y=.. path_m=.. min_clear_m=.. ...
  *   FRAMES rejects=.. status=.. pose=.. ... raw_pose=x,y,theta (Q16.16)
- *   BENCH obstacles=32 ... planner_max=.. velocity_max=..   (with a counter)
+ *   BENCH obstacles=32 ... planner_max=.. sense_max=.. velocity_max=..  (with a counter)
+ *   PHASES run=bench|paper|robust|auto phase_max=a,b,.. planner_frames=SP ...
+ *          (worst tick of each planner phase; frames the worst tick of each kind sent)
  *   PROFILE planner_direction_32=.. per_obstacle=.. follower_step=..
  *   NAV mode=.. state=.. x=.. y=.. min_clear_m=.. plans=.. slices=.. near_max=..
- *   BENCHNAV mode=.. planner_max=.. planner_mean=.. velocity_max=.. slice_max=..
- *   PROFILENAV near=32 nav_sense=.. per_near=.. nav_floor_speed=..
+ *   BENCHNAV mode=.. planner_max=.. sense_max=.. velocity_max=.. (and means)
+ *   SLICENAV mode=.. slice_max=.. late_max=.. navstatus_max=..
+ *   PROFILENAV near=32 nav_sense=.. nav_sense_half=.. per_near=.. nav_floor_speed=..
+ *   PROFILEBOX near=32 nav_sense=.. planner_direction_32_near=.. (the same places as boxes)
  *   PLAN case=.. result=.. slices=.. expansions=.. edge_tests=..
  *   PLANCOST case=.. total=.. slices=.. slice_max=.. slice_max_phase=..
  *   RESULT PASS | RESULT FAIL <reason>
@@ -77,15 +81,41 @@ typedef struct {
 } scenario_io_t;
 
 typedef struct {
-    uint32_t planner_max, planner_mean, planner_ticks;
-    uint32_t velocity_max, velocity_mean, velocity_ticks;
-    uint32_t counter_overhead;
-} scenario_bench_t;
-
-typedef struct {
     uint32_t max, n;
     uint64_t sum;
 } scenario_stat_t;
+
+/* The three kinds of 1 ms tick of the core (robot.c robot_tick), told apart
+ * by the planner phase a tick leaves behind: the planner step resets it to
+ * 0; with a divider D >= 3 the obstacle table is sensed in two halves at
+ * phases D / 3 (entries 0-15) and 2 D / 3 (16-31); every other tick runs
+ * the velocity loop (odometry, wheel PI, telemetry) only. */
+typedef enum {
+    SCENARIO_TICK_PLANNER = 0,
+    SCENARIO_TICK_SENSE = 1,
+    SCENARIO_TICK_VELOCITY = 2,
+    SCENARIO_TICK_KINDS = 3
+} scenario_tick_kind_t;
+#define SCENARIO_PHASES_MAX 16u        /* planner dividers up to this are timed phase by phase */
+
+/* robot_tick() instructions, by kind and by the phase each tick left. */
+typedef struct {
+    scenario_stat_t kind[SCENARIO_TICK_KINDS];
+    uint32_t phase_max[SCENARIO_PHASES_MAX];
+    uint8_t frames_at_max[SCENARIO_TICK_KINDS]; /* SCENARIO_FRAME_* the worst tick of each kind sent */
+} scenario_ticks_t;
+/* Frames a tick sent (what it paid for packing beside its computing). */
+#define SCENARIO_FRAME_STATUS 0x01u
+#define SCENARIO_FRAME_POSE 0x02u
+#define SCENARIO_FRAME_VELOCITY 0x04u
+#define SCENARIO_FRAME_HEALTH 0x08u
+#define SCENARIO_FRAME_NAV_STATUS 0x10u
+#define SCENARIO_FRAME_OTHER 0x20u /* FirmwareInfo, CommandReject */
+
+typedef struct {
+    scenario_ticks_t ticks;
+    uint32_t counter_overhead;
+} scenario_bench_t;
 
 /* Background slices run by step() (robot_background). */
 typedef struct {
@@ -98,14 +128,15 @@ typedef struct {
 /* One corridor run (phase_nav). */
 typedef struct {
     uint8_t mode;
-    scenario_stat_t planner, velocity;  /* robot_tick() instructions */
-    scenario_stat_t nav_status_tick;    /* the velocity ticks that sent a NavStatus */
+    scenario_ticks_t ticks;             /* robot_tick() instructions */
+    scenario_stat_t nav_status_tick;    /* the velocity-only ticks that sent a NavStatus */
     uint32_t slices, slice_max, late_max;
     uint8_t slice_max_phase;
     uint32_t near_max;     /* most obstacles within the sense range (1 m) */
     uint32_t close_max, close_ticks; /* closer than c*: where robust/auto's repulsion acts */
     uint32_t floor_ticks;
     uint32_t planner_max_near; /* near obstacles in the worst planner tick */
+    uint32_t sense_max_near;   /* near obstacles of the half sensed in the worst sense tick */
     uint8_t plans, escapes;
     fx_t min_clear;
 } scenario_nav_t;

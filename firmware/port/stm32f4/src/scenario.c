@@ -324,6 +324,126 @@ static int phase_paper(scenario_t *s)
     return 0;
 }
 
+static void stat_add(scenario_stat_t *st, uint32_t v)
+{
+    st->max = v > st->max ? v : st->max;
+    st->sum += v;
+    st->n++;
+}
+
+static uint32_t stat_mean(const scenario_stat_t *st)
+{
+    return (uint32_t)(st->sum / (st->n != 0u ? st->n : 1u));
+}
+
+/* The kind of the tick robot_tick() has just run (scenario_tick_kind_t),
+ * from the planner phase it left behind, as robot_tick() schedules them. */
+static scenario_tick_kind_t tick_kind(const robot_t *rb)
+{
+    const uint32_t div = rb->cfg.planner_divider, ph = rb->planner_phase;
+    if (ph == 0u) {
+        return SCENARIO_TICK_PLANNER;
+    }
+    if (div >= 3u && (ph == div / 3u || ph == 2u * div / 3u)) {
+        return SCENARIO_TICK_SENSE;
+    }
+    return SCENARIO_TICK_VELOCITY;
+}
+
+/* Table entries the tick's sensing covered: the whole table at a planner
+ * tick, the half of a sense tick (robot_tick: 0-15 first, 16-31 second). */
+static uint32_t sensed_mask(const robot_t *rb, scenario_tick_kind_t kind)
+{
+    if (kind != SCENARIO_TICK_SENSE) {
+        return 0xFFFFFFFFu;
+    }
+    return rb->planner_phase == rb->cfg.planner_divider / 3u ? 0x0000FFFFu : 0xFFFF0000u;
+}
+
+static uint32_t popcount32(uint32_t v)
+{
+    uint32_t n = 0u;
+    for (; v != 0u; v &= v - 1u) {
+        n++;
+    }
+    return n;
+}
+
+/* The robot's frames so far, by kind (check_tx counts them), to tell which
+ * a tick sent. */
+typedef struct {
+    uint32_t n[6];
+} tx_counts_t;
+
+static tx_counts_t tx_counts(const scenario_t *s)
+{
+    const tx_counts_t c = {{s->tx_status, s->tx_pose, s->tx_velocity, s->tx_health, s->tx_nav_status,
+                            s->tx_info + s->tx_reject}};
+    return c;
+}
+
+static uint8_t frames_sent(const tx_counts_t *before, const tx_counts_t *after)
+{
+    uint8_t mask = 0u;
+    for (unsigned i = 0u; i < 6u; i++) {
+        mask |= after->n[i] != before->n[i] ? (uint8_t)(1u << i) : 0u;
+    }
+    return mask;
+}
+
+/* "PV": the frames of a SCENARIO_FRAME_* mask as letters (S P V H N O), "-" for none. */
+static const char *fmt_frames(char buf[8], uint8_t mask)
+{
+    static const char letter[6] = {'S', 'P', 'V', 'H', 'N', 'O'};
+    unsigned n = 0u;
+    for (unsigned i = 0u; i < 6u; i++) {
+        if ((mask & (1u << i)) != 0u) {
+            buf[n++] = letter[i];
+        }
+    }
+    if (n == 0u) {
+        buf[n++] = '-';
+    }
+    buf[n] = '\0';
+    return buf;
+}
+
+static void ticks_add(scenario_ticks_t *tk, const robot_t *rb, scenario_tick_kind_t kind, uint32_t cost,
+                      uint8_t frames)
+{
+    if (tk->kind[kind].n == 0u || cost > tk->kind[kind].max) {
+        tk->frames_at_max[kind] = frames;
+    }
+    stat_add(&tk->kind[kind], cost);
+    if (rb->planner_phase < SCENARIO_PHASES_MAX && cost > tk->phase_max[rb->planner_phase]) {
+        tk->phase_max[rb->planner_phase] = cost;
+    }
+}
+
+/* "a,b,c": the worst tick of each planner phase 0..div-1 (phase 0: the
+ * planner step), so a reader sees which phases the sensing loads. */
+static const char *fmt_phase_max(char *buf, size_t cap, const scenario_ticks_t *tk, uint32_t div)
+{
+    size_t n = 0u;
+    buf[0] = '\0';
+    for (uint32_t ph = 0u; ph < div && ph < SCENARIO_PHASES_MAX && n + 12u < cap; ph++) {
+        n += fmt_format(buf + n, cap - n, ph == 0u ? "%u" : ",%u", (unsigned)tk->phase_max[ph]);
+    }
+    return buf;
+}
+
+/* "planner_frames=P sense_frames=V velocity_frames=HN": what the worst tick
+ * of each kind sent; buf needs 64 bytes. */
+static const char *fmt_frames_at_max(char *buf, const scenario_ticks_t *tk)
+{
+    char a[8], b[8], c[8];
+    (void)fmt_format(buf, 64u, "planner_frames=%s sense_frames=%s velocity_frames=%s",
+                     fmt_frames(a, tk->frames_at_max[SCENARIO_TICK_PLANNER]),
+                     fmt_frames(b, tk->frames_at_max[SCENARIO_TICK_SENSE]),
+                     fmt_frames(c, tk->frames_at_max[SCENARIO_TICK_VELOCITY]));
+    return buf;
+}
+
 static int phase_bench(scenario_t *s)
 {
     send_command(s, CMD_RESET, 0u);
@@ -351,23 +471,21 @@ static int phase_bench(scenario_t *s)
         overhead = s->io->counter_now(s->io->ctx) - a;
     }
     const uint32_t div = s->cfg.planner_divider != 0u ? s->cfg.planner_divider : 1u;
-    uint32_t phase_max[64] = {0u};
-    uint64_t phase_sum[64] = {0u};
-    uint32_t phase_n[64] = {0u};
-    if (div > 64u) {
-        fail(s, "planner divider above 64");
+    if (div > SCENARIO_PHASES_MAX) {
+        fail(s, "planner divider above SCENARIO_PHASES_MAX");
         return 1;
     }
+    scenario_bench_t *b = &s->bench;
+    b->ticks = (scenario_ticks_t){0};
     for (uint32_t t = 0u; t < SCENARIO_BENCH_TICKS; t++) {
         if (t % 100u == 99u) {
             send_heartbeat(s);
         }
+        const tx_counts_t tx0 = tx_counts(s);
         const uint32_t raw = step(s);
         const uint32_t cost = raw > overhead ? raw - overhead : 0u;
-        const uint32_t ph = t % div;
-        phase_max[ph] = cost > phase_max[ph] ? cost : phase_max[ph];
-        phase_sum[ph] += cost;
-        phase_n[ph]++;
+        const tx_counts_t tx1 = tx_counts(s);
+        ticks_add(&b->ticks, &s->robot, tick_kind(&s->robot), cost, frames_sent(&tx0, &tx1));
     }
     robot_snapshot_t snap;
     robot_get_snapshot(&s->robot, &snap);
@@ -383,39 +501,23 @@ static int phase_bench(scenario_t *s)
     if (s->io->counter_now == NULL) {
         return 0;
     }
-    /* The planner runs on one phase of the divider: the phase with the
-     * largest worst case. */
-    uint32_t planner_phase = 0u;
-    for (uint32_t ph = 1u; ph < div; ph++) {
-        if (phase_max[ph] > phase_max[planner_phase]) {
-            planner_phase = ph;
-        }
-    }
-    scenario_bench_t *b = &s->bench;
-    uint64_t vsum = 0u;
-    b->velocity_max = 0u;
-    b->velocity_ticks = 0u;
-    for (uint32_t ph = 0u; ph < div; ph++) {
-        if (ph == planner_phase) {
-            continue;
-        }
-        b->velocity_max = phase_max[ph] > b->velocity_max ? phase_max[ph] : b->velocity_max;
-        vsum += phase_sum[ph];
-        b->velocity_ticks += phase_n[ph];
-    }
-    b->planner_max = phase_max[planner_phase];
-    b->planner_ticks = phase_n[planner_phase];
-    b->planner_mean = (uint32_t)(phase_sum[planner_phase] / (phase_n[planner_phase] ? phase_n[planner_phase] : 1u));
-    b->velocity_mean = (uint32_t)(vsum / (b->velocity_ticks ? b->velocity_ticks : 1u));
+    const scenario_stat_t *pl = &b->ticks.kind[SCENARIO_TICK_PLANNER];
+    const scenario_stat_t *se = &b->ticks.kind[SCENARIO_TICK_SENSE];
+    const scenario_stat_t *ve = &b->ticks.kind[SCENARIO_TICK_VELOCITY];
     b->counter_overhead = overhead;
     static char line[240];
+    char phases[SCENARIO_PHASES_MAX * 8u], frames[64];
     (void)fmt_format(line, sizeof line,
                      "BENCH obstacles=%u ticks=%u divider=%u planner_ticks=%u planner_max=%u "
-                     "planner_mean=%u velocity_ticks=%u velocity_max=%u velocity_mean=%u overhead=%u",
+                     "planner_mean=%u sense_ticks=%u sense_max=%u sense_mean=%u velocity_ticks=%u "
+                     "velocity_max=%u velocity_mean=%u overhead=%u",
                      (unsigned)snap.obstacle_count, (unsigned)SCENARIO_BENCH_TICKS, (unsigned)div,
-                     (unsigned)b->planner_ticks, (unsigned)b->planner_max, (unsigned)b->planner_mean,
-                     (unsigned)b->velocity_ticks, (unsigned)b->velocity_max,
-                     (unsigned)b->velocity_mean, (unsigned)overhead);
+                     (unsigned)pl->n, (unsigned)pl->max, (unsigned)stat_mean(pl), (unsigned)se->n,
+                     (unsigned)se->max, (unsigned)stat_mean(se), (unsigned)ve->n, (unsigned)ve->max,
+                     (unsigned)stat_mean(ve), (unsigned)overhead);
+    print(s, line);
+    (void)fmt_format(line, sizeof line, "PHASES run=bench phase_max=%s %s",
+                     fmt_phase_max(phases, sizeof phases, &b->ticks, div), fmt_frames_at_max(frames, &b->ticks));
     print(s, line);
 
     /* Where the planner tick goes: the gradient sum over the same 32
@@ -446,18 +548,6 @@ static int phase_bench(scenario_t *s)
 }
 
 /* ------------------------------------------------------------ robust / auto */
-
-static void stat_add(scenario_stat_t *st, uint32_t v)
-{
-    st->max = v > st->max ? v : st->max;
-    st->sum += v;
-    st->n++;
-}
-
-static uint32_t stat_mean(const scenario_stat_t *st)
-{
-    return (uint32_t)(st->sum / (st->n != 0u ? st->n : 1u));
-}
 
 static const char *mode_name(uint8_t mode)
 {
@@ -512,30 +602,34 @@ static int phase_nav(scenario_t *s, uint8_t mode, scenario_nav_t *r)
         if (t % 100u == 99u) {
             send_heartbeat(s);
         }
+        const tx_counts_t tx0 = tx_counts(s);
         const uint32_t raw = step(s);
         const uint32_t cost = raw > s->bench.counter_overhead ? raw - s->bench.counter_overhead : 0u;
+        const tx_counts_t tx1 = tx_counts(s);
         const robot_t *rb = &s->robot;
-        if (rb->planner_phase == 0u) { /* this tick ran the planner step */
+        const scenario_tick_kind_t kind = tick_kind(rb);
+        const uint32_t near = popcount32(rb->sense.near & sensed_mask(rb, kind));
+        const scenario_stat_t *st = &r->ticks.kind[kind];
+        if (kind == SCENARIO_TICK_PLANNER && cost > st->max) {
+            r->planner_max_near = near;
+        } else if (kind == SCENARIO_TICK_SENSE && cost > st->max) {
+            r->sense_max_near = near;
+        }
+        ticks_add(&r->ticks, rb, kind, cost, frames_sent(&tx0, &tx1));
+        if (kind == SCENARIO_TICK_PLANNER) {
             uint32_t rep = 0u;
-            for (uint8_t i = 0u; i < rb->sense.count; i++) {
-                rep += rb->sense.c_m[i] < rb->nav_params.target_m ? 1u : 0u;
+            for (unsigned i = 0u; i < PLANNER_MAX_OBSTACLES; i++) {
+                rep += (rb->sense.near & (1u << i)) != 0u && rb->sense.c_m[i] < rb->nav_params.target_m ? 1u : 0u;
             }
-            if (cost > r->planner.max) {
-                r->planner_max_near = rb->sense.count;
-            }
-            stat_add(&r->planner, cost);
-            r->near_max = rb->sense.count > r->near_max ? rb->sense.count : r->near_max;
+            r->near_max = near > r->near_max ? near : r->near_max;
             r->close_ticks += rep > 0u ? 1u : 0u;
             r->close_max = rep > r->close_max ? rep : r->close_max;
             r->floor_ticks += rb->nav.floor_active ? 1u : 0u;
             if (rb->sense.clearance_m < r->min_clear) {
                 r->min_clear = rb->sense.clearance_m;
             }
-        } else {
-            stat_add(&r->velocity, cost);
-            if (s->tx_nav_status != nav_frames) {
-                stat_add(&r->nav_status_tick, cost); /* a velocity tick that also sent NavStatus */
-            }
+        } else if (kind == SCENARIO_TICK_VELOCITY && s->tx_nav_status != nav_frames) {
+            stat_add(&r->nav_status_tick, cost); /* a velocity-only tick that also sent NavStatus */
         }
         nav_frames = s->tx_nav_status;
         robot_get_snapshot(&s->robot, &snap);
@@ -563,15 +657,30 @@ static int phase_nav(scenario_t *s, uint8_t mode, scenario_nav_t *r)
                      (unsigned)r->floor_ticks, (unsigned)(s->tx_nav_status - nav_frames0));
     print(s, line);
     if (s->io->counter_now != NULL) {
+        const scenario_stat_t *pl = &r->ticks.kind[SCENARIO_TICK_PLANNER];
+        const scenario_stat_t *se = &r->ticks.kind[SCENARIO_TICK_SENSE];
+        const scenario_stat_t *ve = &r->ticks.kind[SCENARIO_TICK_VELOCITY];
+        char phases[SCENARIO_PHASES_MAX * 8u];
+        /* three lines: the USART log takes at most 255 characters a line */
         (void)fmt_format(line, sizeof line,
-                         "BENCHNAV mode=%s planner_ticks=%u planner_max=%u planner_mean=%u velocity_ticks=%u "
-                         "velocity_max=%u velocity_mean=%u navstatus_ticks=%u navstatus_max=%u slice_max=%u "
-                         "slice_phase=%s late_max=%u near_at_max=%u",
-                         mode_name(mode), (unsigned)r->planner.n, (unsigned)r->planner.max,
-                         (unsigned)stat_mean(&r->planner), (unsigned)r->velocity.n, (unsigned)r->velocity.max,
-                         (unsigned)stat_mean(&r->velocity), (unsigned)r->nav_status_tick.n,
-                         (unsigned)r->nav_status_tick.max, (unsigned)r->slice_max, phase_name(r->slice_max_phase),
-                         (unsigned)r->late_max, (unsigned)r->planner_max_near);
+                         "BENCHNAV mode=%s planner_ticks=%u planner_max=%u planner_mean=%u sense_ticks=%u "
+                         "sense_max=%u sense_mean=%u velocity_ticks=%u velocity_max=%u velocity_mean=%u "
+                         "near_at_max=%u sense_near_at_max=%u",
+                         mode_name(mode), (unsigned)pl->n, (unsigned)pl->max, (unsigned)stat_mean(pl),
+                         (unsigned)se->n, (unsigned)se->max, (unsigned)stat_mean(se), (unsigned)ve->n,
+                         (unsigned)ve->max, (unsigned)stat_mean(ve), (unsigned)r->planner_max_near,
+                         (unsigned)r->sense_max_near);
+        print(s, line);
+        (void)fmt_format(line, sizeof line,
+                         "SLICENAV mode=%s slice_max=%u slice_phase=%s late_max=%u navstatus_ticks=%u "
+                         "navstatus_max=%u",
+                         mode_name(mode), (unsigned)r->slice_max, phase_name(r->slice_max_phase),
+                         (unsigned)r->late_max, (unsigned)r->nav_status_tick.n, (unsigned)r->nav_status_tick.max);
+        print(s, line);
+        char frames[64];
+        (void)fmt_format(line, sizeof line, "PHASES run=%s phase_max=%s %s", mode_name(mode),
+                         fmt_phase_max(phases, sizeof phases, &r->ticks, s->cfg.planner_divider),
+                         fmt_frames_at_max(frames, &r->ticks));
         print(s, line);
     }
 
@@ -605,26 +714,35 @@ static int phase_nav(scenario_t *s, uint8_t mode, scenario_nav_t *r)
     return 0;
 }
 
-/* Where a robust/auto planner tick goes with the corridor loaded and the
- * robot in its middle (all 32 obstacles within the sense range): the body
- * clearance of every obstacle (nav_sense: obstacle_distance per near
- * obstacle) and the clearance floor over them. */
+/* Where the sensing goes with the corridor loaded and the robot in its
+ * middle (all 32 obstacles within the sense range): the whole table
+ * (nav_sense, as a planner step with a divider below 3 runs it), the half
+ * a sense tick runs (nav_sense_range over 16 entries), the minimum over the
+ * near entries that every nav_sense_range call recomputes (a call over no
+ * entry), one obstacle_distance, and the clearance floor over the 32. */
 static void profile_nav(scenario_t *s)
 {
     const scenario_io_t *io = s->io;
     if (io->counter_now == NULL) {
         return;
     }
-    static nav_sense_t sense;
+    static nav_sense_t sense, half, far;
     const fx_vec2_t mid = {FX_CONST(0.1), 0};
+    const fx_t r_b = s->cfg.nav.body_radius_m;
     const uint32_t ov = s->bench.counter_overhead;
     uint32_t c0 = io->counter_now(io->ctx);
-    nav_sense(&s->robot.obstacles, mid, s->cfg.nav.body_radius_m, &sense);
+    nav_sense(&s->robot.obstacles, mid, r_b, &sense);
     const uint32_t sense_cost = io->counter_now(io->ctx) - c0 - ov;
-    static nav_sense_t far;
+    half = (nav_sense_t){0};
+    c0 = io->counter_now(io->ctx);
+    nav_sense_range(&s->robot.obstacles, mid, r_b, 0u, PLANNER_MAX_OBSTACLES / 2u, &half);
+    const uint32_t half_cost = io->counter_now(io->ctx) - c0 - ov;
+    c0 = io->counter_now(io->ctx);
+    nav_sense_range(&s->robot.obstacles, mid, r_b, 0u, 0u, &sense);
+    const uint32_t min_cost = io->counter_now(io->ctx) - c0 - ov;
     const fx_vec2_t away_from_all = {0, FX_CONST(20.0)};
     c0 = io->counter_now(io->ctx);
-    nav_sense(&s->robot.obstacles, away_from_all, s->cfg.nav.body_radius_m, &far);
+    nav_sense(&s->robot.obstacles, away_from_all, r_b, &far);
     const uint32_t far_cost = io->counter_now(io->ctx) - c0 - ov;
     fx_unit_vec2_t away;
     c0 = io->counter_now(io->ctx);
@@ -634,13 +752,50 @@ static void profile_nav(scenario_t *s)
     c0 = io->counter_now(io->ctx);
     (void)nav_floor_speed(&sense, FX_CONST(0.4), FX_UNIT_ONE, 0, s->cfg.nav.margin_m, &limited);
     const uint32_t floor_cost = io->counter_now(io->ctx) - c0 - ov;
-    static char line[160];
+    /* paper's planner step also sums its gradient over the corridor */
+    const fx_vec2_t goal = {SCENARIO_NAV_GOAL_X_MM * FX_ONE / 1000, 0};
+    fx_unit_vec2_t dir = {FX_UNIT_ONE, 0};
+    c0 = io->counter_now(io->ctx);
+    (void)planner_direction(&s->robot.obstacles, goal, 40 * FX_ONE, FX_ONE, mid, &dir);
+    const uint32_t grad_cost = io->counter_now(io->ctx) - c0 - ov;
+    const uint32_t near = popcount32(sense.near);
+    static char line[240];
     (void)fmt_format(line, sizeof line,
-                     "PROFILENAV near=%u nav_sense=%u per_near=%u nav_sense_none_near=%u obstacle_distance=%u "
+                     "PROFILENAV near=%u nav_sense=%u nav_sense_half=%u half_near=%u per_near=%u "
+                     "nav_sense_none_near=%u clearance_min=%u obstacle_distance=%u nav_floor_speed=%u "
+                     "planner_direction_32_near=%u",
+                     (unsigned)near, (unsigned)sense_cost, (unsigned)half_cost, (unsigned)popcount32(half.near),
+                     (unsigned)(sense_cost / (near != 0u ? near : 1u)), (unsigned)far_cost, (unsigned)min_cost,
+                     (unsigned)dist_cost, (unsigned)floor_cost, (unsigned)grad_cost);
+    print(s, line);
+
+    /* the same 32 places as boxes (0.3 x 0.3 m): a box's distance and
+     * gradient term cost more than a circle's */
+    static obstacle_table_t boxes;
+    obstacle_table_clear(&boxes);
+    for (uint8_t i = 0u; i < SCENARIO_BENCH_OBSTACLES; i++) {
+        const obstacle_t *c = &s->robot.obstacles.entry[i];
+        const obstacle_t o = {true, OBSTACLE_BOX, c->x_m, c->y_m, c->half_x_m, c->half_x_m};
+        obstacle_table_set(&boxes, i, &o);
+    }
+    static nav_sense_t bsense;
+    c0 = io->counter_now(io->ctx);
+    nav_sense(&boxes, mid, r_b, &bsense);
+    const uint32_t bsense_cost = io->counter_now(io->ctx) - c0 - ov;
+    c0 = io->counter_now(io->ctx);
+    (void)obstacle_distance(&boxes.entry[0], mid, &away);
+    const uint32_t bdist_cost = io->counter_now(io->ctx) - c0 - ov;
+    c0 = io->counter_now(io->ctx);
+    (void)planner_direction(&boxes, goal, 40 * FX_ONE, FX_ONE, mid, &dir);
+    const uint32_t bgrad_cost = io->counter_now(io->ctx) - c0 - ov;
+    c0 = io->counter_now(io->ctx);
+    (void)nav_floor_speed(&bsense, FX_CONST(0.4), FX_UNIT_ONE, 0, s->cfg.nav.margin_m, &limited);
+    const uint32_t bfloor_cost = io->counter_now(io->ctx) - c0 - ov;
+    (void)fmt_format(line, sizeof line,
+                     "PROFILEBOX near=%u nav_sense=%u obstacle_distance=%u planner_direction_32_near=%u "
                      "nav_floor_speed=%u",
-                     (unsigned)sense.count, (unsigned)sense_cost,
-                     (unsigned)(sense_cost / (sense.count != 0u ? sense.count : 1u)), (unsigned)far_cost,
-                     (unsigned)dist_cost, (unsigned)floor_cost);
+                     (unsigned)popcount32(bsense.near), (unsigned)bsense_cost, (unsigned)bdist_cost,
+                     (unsigned)bgrad_cost, (unsigned)bfloor_cost);
     print(s, line);
 }
 

@@ -15,14 +15,20 @@ Each row: name, value, unit and, where the issue sets one, budget.
   instruction = one virtual ns, read from TIM2) around robot_tick(); QEMU
   is not cycle accurate: these are instructions, not cycles (on the
   Cortex-M4 with flash wait states behind the ART accelerator a cycle count
-  is somewhat higher). Budgets: 8,400 per 1 ms tick (5 % of 168 MHz) and
-  1,700 per velocity-loop tick.
-    thumb2_instructions_per_{planner,velocity}_tick_32_obstacles: paper mode,
-      32 obstacles 2 m off the path (none within the sense range);
-    thumb2_instructions_per_{planner,velocity,navstatus}_tick_32_near_<mode>:
+  is somewhat higher). The core has three kinds of tick (robot_tick, the
+  planner divider D = 10): the planner tick (every D-th), two sense ticks
+  (phases D/3 and 2D/3: body clearances of table entries 0-15, 16-31) and
+  the velocity-loop-only ticks between. Budgets: 8,400 per 1 ms tick (5 %
+  of 168 MHz), for every kind; 1,700 per velocity-loop-only tick.
+    thumb2_instructions_per_{planner,sense,velocity}_tick_32_obstacles:
+      paper mode, 32 obstacles 2 m off the path (none within the sense range);
+    thumb2_instructions_per_{planner,sense,velocity,navstatus}_tick_32_near_<mode>:
       paper / robust / auto in a corridor of 32 obstacles, all within the
       sense range (1 m) at once, repulsion and clearance floor active;
-      navstatus: the velocity ticks that also sent a NavStatus frame.
+      navstatus: the velocity-only ticks that also sent a NavStatus frame;
+    thumb2_instructions_worst_tick_32_near: the worst tick of any kind and mode;
+    thumb2_instructions_nav_sense_*, ..._planner_direction_*: where the
+      sensing and paper's planner tick go (PROFILENAV, PROFILEBOX).
 - guide_plan_*: the guide planner's worst case with 32 obstacles (the
   costliest of the scenario's cases: enclosed goals, cups), planned slice by
   slice as robot_background() runs it: total instructions, slices, worst
@@ -71,21 +77,29 @@ def _row(name: str, value: float, unit: str, budget: float | None = None) -> dic
     return row
 
 
-def background_per_ms(planner_tick: int, velocity_tick: int, divider: int = 10) -> float:
+def sense_ticks_per_period(divider: int) -> int:
+    """Sense ticks per planner period: two with a divider of 3 or more
+    (robot_tick senses half the table at phases D/3 and 2D/3), else none
+    (the planner step senses the whole table itself)."""
+    return 2 if divider >= 3 else 0
+
+
+def background_per_ms(planner_tick: int, sense_tick: int, velocity_tick: int, divider: int = 10) -> float:
     """Cycles per millisecond left to the background at CPU_HZ beside the
-    1 kHz tick (one planner tick every divider ticks, velocity ticks
-    between), 1 instruction ~ 1 cycle."""
+    1 kHz tick (per divider ticks: one planner tick, the sense ticks, velocity
+    ticks for the rest), 1 instruction ~ 1 cycle."""
     if divider <= 0:
         raise fwtools.ToolError(f"bad planner divider {divider}")
-    return MS_CYCLES - (planner_tick + (divider - 1) * velocity_tick) / divider
+    sense = sense_ticks_per_period(divider)
+    return MS_CYCLES - (planner_tick + sense * sense_tick + (divider - 1 - sense) * velocity_tick) / divider
 
 
-def plans_per_second(plan_instructions: int, planner_tick: int, velocity_tick: int,
+def plans_per_second(plan_instructions: int, planner_tick: int, sense_tick: int, velocity_tick: int,
                      divider: int = 10) -> float:
     """Plans per second the main loop sustains beside the 1 kHz tick."""
     if plan_instructions <= 0:
         raise fwtools.ToolError(f"bad plan cost {plan_instructions}")
-    return 1000.0 * background_per_ms(planner_tick, velocity_tick, divider) / plan_instructions
+    return 1000.0 * background_per_ms(planner_tick, sense_tick, velocity_tick, divider) / plan_instructions
 
 
 def rows_from_run(run: run_qemu.QemuRun) -> list[dict]:
@@ -98,42 +112,53 @@ def rows_from_run(run: run_qemu.QemuRun) -> list[dict]:
         rows = [
             _row("thumb2_instructions_per_planner_tick_32_obstacles", int(b["planner_max"]), INSTR_UNIT,
                  TICK_BUDGET),
+            _row("thumb2_instructions_per_sense_tick_32_obstacles", int(b["sense_max"]), INSTR_UNIT, TICK_BUDGET),
             _row("thumb2_instructions_per_velocity_tick", int(b["velocity_max"]), INSTR_UNIT, VELOCITY_BUDGET),
             _row("thumb2_instructions_per_planner_tick_32_obstacles_mean", int(b["planner_mean"]), INSTR_UNIT),
+            _row("thumb2_instructions_per_sense_tick_32_obstacles_mean", int(b["sense_mean"]), INSTR_UNIT),
             _row("thumb2_instructions_per_velocity_tick_mean", int(b["velocity_mean"]), INSTR_UNIT),
             _row("thumb2_instructions_planner_direction_32_obstacles",
                  int(run.fields("PROFILE")["planner_direction_32"]), INSTR_UNIT),
         ]
         nav = run.records("NAV", "mode")
         bench = run.records("BENCHNAV", "mode")
-        worst_planner = worst_velocity = 0
+        slices = run.records("SLICENAV", "mode")
+        worst_planner = worst_sense = worst_velocity = 0
         for mode in MODES:
             if int(nav[mode]["obstacles"]) != 32 or int(nav[mode]["near_max"]) != 32:
                 raise fwtools.ToolError(f"{mode} corridor run without 32 obstacles in the sense range")
             m = {k: int(v) for k, v in bench[mode].items() if v.isdigit()}
             worst_planner = max(worst_planner, m["planner_max"])
+            worst_sense = max(worst_sense, m["sense_max"])
             worst_velocity = max(worst_velocity, m["velocity_max"])
-            rows += [
-                _row(f"thumb2_instructions_per_planner_tick_32_near_{mode}", m["planner_max"], INSTR_UNIT,
-                     TICK_BUDGET),
-                _row(f"thumb2_instructions_per_planner_tick_32_near_{mode}_mean", m["planner_mean"], INSTR_UNIT),
-                _row(f"thumb2_instructions_per_velocity_tick_32_near_{mode}", m["velocity_max"], INSTR_UNIT,
-                     VELOCITY_BUDGET),
-                _row(f"thumb2_instructions_per_velocity_tick_32_near_{mode}_mean", m["velocity_mean"],
-                     INSTR_UNIT),
-                _row(f"thumb2_instructions_per_navstatus_tick_32_near_{mode}", m["navstatus_max"], INSTR_UNIT,
-                     VELOCITY_BUDGET),
-            ]
+            for kind in ("planner", "sense", "velocity"):
+                rows += [
+                    _row(f"thumb2_instructions_per_{kind}_tick_32_near_{mode}", m[f"{kind}_max"], INSTR_UNIT,
+                         VELOCITY_BUDGET if kind == "velocity" else TICK_BUDGET),
+                    _row(f"thumb2_instructions_per_{kind}_tick_32_near_{mode}_mean", m[f"{kind}_mean"],
+                         INSTR_UNIT),
+                ]
+            rows.append(_row(f"thumb2_instructions_per_navstatus_tick_32_near_{mode}",
+                             int(slices[mode]["navstatus_max"]), INSTR_UNIT, VELOCITY_BUDGET))
+        rows.append(_row("thumb2_instructions_worst_tick_32_near", max(worst_planner, worst_sense), INSTR_UNIT,
+                         TICK_BUDGET))
         pn = {k: int(v) for k, v in run.fields("PROFILENAV").items()}
+        pb = {k: int(v) for k, v in run.fields("PROFILEBOX").items()}
         rows += [
             _row("thumb2_instructions_nav_sense_32_near", pn["nav_sense"], INSTR_UNIT),
+            _row("thumb2_instructions_nav_sense_half_16_near", pn["nav_sense_half"], INSTR_UNIT),
             _row("thumb2_instructions_nav_sense_per_near_obstacle", pn["per_near"], INSTR_UNIT),
+            _row("thumb2_instructions_nav_sense_clearance_min", pn["clearance_min"], INSTR_UNIT),
             _row("thumb2_instructions_nav_floor_speed_32_near", pn["nav_floor_speed"], INSTR_UNIT),
+            _row("thumb2_instructions_planner_direction_32_near", pn["planner_direction_32_near"], INSTR_UNIT),
+            _row("thumb2_instructions_nav_sense_32_near_boxes", pb["nav_sense"], INSTR_UNIT),
+            _row("thumb2_instructions_planner_direction_32_near_boxes", pb["planner_direction_32_near"],
+                 INSTR_UNIT),
         ]
         # the guide plan: its slices in closed loop (corridor) and its worst case
-        slice_budget = MS_CYCLES - max(worst_planner, TICK_BUDGET)
-        closed = max((int(bench[m]["slice_max"]) for m in ("robust", "auto")))
-        late = max((int(bench[m]["late_max"]) for m in ("robust", "auto")))
+        slice_budget = MS_CYCLES - max(worst_planner, worst_sense, TICK_BUDGET)
+        closed = max((int(slices[m]["slice_max"]) for m in ("robust", "auto")))
+        late = max((int(slices[m]["late_max"]) for m in ("robust", "auto")))
         rows += [
             _row("guide_slice_max_corridor_closed_loop", closed, INSTR_UNIT, slice_budget),
             _row("guide_next_tick_late_max_corridor", late, INSTR_UNIT),
@@ -148,7 +173,7 @@ def rows_from_run(run: run_qemu.QemuRun) -> list[dict]:
         w = costs[worst_case]
         total, slices = int(w["total"]), int(w["slices"])
         worst_slice = max(int(c["slice_max"]) for c in costs.values())
-        rate = plans_per_second(total, worst_planner, worst_velocity, divider)
+        rate = plans_per_second(total, worst_planner, worst_sense, worst_velocity, divider)
         worst = _row("guide_plan_worst_instructions", total, INSTR_UNIT)
         worst.update({"case": worst_case, "expansions": int(plans[worst_case]["expansions"]),
                       "result": int(plans[worst_case]["result"])})
@@ -186,13 +211,14 @@ def measure(elf: Path, obj_dir: Path, qemu_elf: Path, qemu: str, timeout: float)
     rows = [
         _row("flash_bytes", flash, "bytes", BUDGETS["flash_bytes"]),
         _row("ram_bytes", ram, "bytes", BUDGETS["ram_bytes"]),
+        _row("stack_reserved_bytes", reserved, "bytes (stm32f4.ld STACK_SIZE)"),
         _row("worst_stack_bytes", stack["worst_stack_bytes"], "bytes", reserved),
         _row("worst_stack_tick_bytes", via["robot_tick"], "bytes (Reset_Handler -> main -> robot_tick)"),
         _row("worst_stack_background_bytes", via["robot_background"],
              "bytes (Reset_Handler -> main -> robot_background)"),
     ]
     rows += rows_from_run(run)
-    rows.append(_row("qemu_stack_high_water_bytes", qemu_stack, "bytes"))
+    rows.append(_row("qemu_stack_high_water_bytes", qemu_stack, "bytes (QEMU image, painted stack)", reserved))
     return rows
 
 
