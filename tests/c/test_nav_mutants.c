@@ -109,6 +109,26 @@ static void test_clearance_is_the_exact_minimum(void **state)
     put(0, OBSTACLE_BOX, M(0.8), 0, M(0.1), M(0.1));      /* face at 0.7 */
     put(9, OBSTACLE_BOX, -M(0.8) + 1, 0, M(0.1), M(0.1)); /* face 1 LSB nearer */
     assert_int_equal(clearance_of(M(0.2)), M(0.8) - M(0.1) - M(0.2) - 1);
+    /* the nearer one first: a later, farther entry does not replace it */
+    put(0, OBSTACLE_BOX, M(0.8) - 2, 0, M(0.1), M(0.1));
+    assert_int_equal(clearance_of(M(0.2)), M(0.8) - M(0.1) - M(0.2) - 2);
+}
+
+/* kills: nav_sense_range's clip at the table's end deleted or inverted: a
+ * range that runs past entry 31 senses up to it and leaves the entries
+ * before `first` as they were */
+static void test_a_sense_range_past_the_table_end_is_clipped(void **state)
+{
+    (void)state;
+    const fx_vec2_t p = { 0, 0 };
+    put(0, OBSTACLE_CIRCLE, M(0.6), 0, M(0.1), 0);  /* clearance 0.3 */
+    put(31, OBSTACLE_CIRCLE, 0, M(0.8), M(0.1), 0); /* clearance 0.5 */
+    nav_sense(&table, p, M(0.2), &sense);
+    assert_int_equal(sense.clearance_m, M(0.6) - M(0.1) - M(0.2));
+    nav_sense_range(&table, p, M(0.2), 16u, 20u, &sense);
+    assert_int_equal(sense.clearance_m, M(0.6) - M(0.1) - M(0.2));
+    assert_true((sense.near & 1u) != 0u);
+    assert_true((sense.near & (1u << 31)) != 0u);
 }
 
 /* ------------------------------------------------------------ floor */
@@ -151,6 +171,20 @@ static void test_floor_leaves_v0_at_or_below_zero_alone(void **state)
     /* the smallest forward speed is stopped */
     assert_int_equal(nav_floor_speed(&sense, 1, FX_UNIT_ONE, 0, margin, &limited), 0);
     assert_true(limited);
+}
+
+/* kills: the floor's "near" test deleted: an obstacle sensed once and gone
+ * at the next sensing no longer limits the speed */
+static void test_floor_forgets_an_obstacle_that_is_no_longer_sensed(void **state)
+{
+    bool limited = false;
+    (void)state;
+    wall_ahead(margin);
+    assert_int_equal(nav_floor_speed(&sense, M(0.4), FX_UNIT_ONE, 0, margin, &limited), 0);
+    assert_true(obstacle_table_remove(&table, 0));
+    assert_int_equal(clearance_of(M(0.2)), NAV_CLEARANCE_NONE_M);
+    assert_int_equal(nav_floor_speed(&sense, M(0.4), FX_UNIT_ONE, 0, margin, &limited), M(0.4));
+    assert_false(limited);
 }
 
 /* kills: `k <= 0` moved to `k <= 1`: at the floor even the smallest closing
@@ -291,7 +325,9 @@ int main(void)
         T(test_the_sense_range_is_exact_and_excludes_one_metre),
         T(test_an_obstacle_one_lsb_inside_the_range_on_either_axis_is_sensed),
         T(test_clearance_is_the_exact_minimum),
+        T(test_a_sense_range_past_the_table_end_is_clipped),
         T(test_floor_leaves_v0_at_or_below_zero_alone),
+        T(test_floor_forgets_an_obstacle_that_is_no_longer_sensed),
         T(test_floor_stops_a_grazing_heading_at_the_floor),
         T(test_floor_bound_at_its_edges),
         T(test_auto_w_o_clamps_one_lsb_outside_the_bounds),

@@ -393,6 +393,35 @@ static void test_clipped_but_turning_wheels_do_not_stall(void **state)
     assert_false(robot.faults & ROBOT_FAULT_STALLED);
 }
 
+/* kills: the stall test's `|speed| < 1 rad/s` moved to `<=`: a clipped
+ * wheel turning at exactly 1 rad/s is not stalled. With 15708 counts per
+ * revolution (2 pi 2500) 20 counts per 8 ms window read exactly 1 rad/s. */
+static void test_a_wheel_at_exactly_the_stall_speed_is_not_stalled(void **state)
+{
+    robot_config_t c;
+    (void)state;
+    robot_config_default(&c);
+    c.encoder_counts_per_wheel_rev = 15708;
+    robot_hal_t hal = test_hal_make(&th);
+    assert_int_equal(robot_init(&robot, &c, &hal), 0);
+    send_goal(3000, 0);
+    send_command(1, 1);
+    for (int t = 0; t < 1500; t++) {
+        const uint32_t d = (t & 1) ? 3u : 2u; /* 2.5 counts/ms: 20 in any 8 ticks */
+        th.enc_r += d;
+        th.enc_l += d;
+        robot_tick(&robot);
+        if (t >= 8) {
+            assert_int_equal(robot.odo.wheel_speed_r_radps, ROBOT_STALL_SPEED_RADPS);
+            assert_int_equal(robot.odo.wheel_speed_l_radps, ROBOT_STALL_SPEED_RADPS);
+        }
+    }
+    assert_int_equal(robot.state, ROBOT_STATE_RUNNING);
+    assert_true(robot.pi_r.saturated && robot.pi_l.saturated);
+    assert_true(robot.faults & ROBOT_FAULT_DRIVE_SATURATED);
+    assert_false(robot.faults & ROBOT_FAULT_STALLED);
+}
+
 int main(void)
 {
 #define T(f) cmocka_unit_test_setup(f, setup)
@@ -408,6 +437,7 @@ int main(void)
         T(test_right_wheel_blocked_alone_faults_at_the_thresholds),
         T(test_left_wheel_blocked_alone_faults_at_the_thresholds),
         T(test_clipped_but_turning_wheels_do_not_stall),
+        T(test_a_wheel_at_exactly_the_stall_speed_is_not_stalled),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
