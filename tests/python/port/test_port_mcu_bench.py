@@ -21,6 +21,9 @@ def test_port_bench_rows_carry_every_mode_and_the_budgets(qemu_run):
         assert by[f"thumb2_instructions_per_sense_tick_32_near_{mode}"]["budget"] == 8400
         assert by[f"thumb2_instructions_per_velocity_tick_32_near_{mode}"]["budget"] == 1700
         assert by[f"thumb2_instructions_per_navstatus_tick_32_near_{mode}"]["budget"] == 1700
+        split = [by[f"thumb2_instructions_per_planner_tick_32_near_{mode}_with{s}_info"] for s in ("", "out")]
+        assert all(r["budget"] == 8400 for r in split)
+        assert max(r["value"] for r in split) == by[f"thumb2_instructions_per_planner_tick_32_near_{mode}"]["value"]
         for kind in ("planner", "sense", "velocity"):
             assert (by[f"thumb2_instructions_per_{kind}_tick_32_near_{mode}_mean"]["value"]
                     <= by[f"thumb2_instructions_per_{kind}_tick_32_near_{mode}"]["value"])

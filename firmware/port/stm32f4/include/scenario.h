@@ -17,7 +17,9 @@
  * circles round the robot (scenario.c: load_corridor), driven to the goal;
  * every tick timed and sorted by kind, and the background
  * slices (the guide plan) run after each tick as the real image's main loop
- * runs them (SCENARIO_MS_BUDGET). Checks (robust, auto): goal reached, a
+ * runs them (SCENARIO_MS_BUDGET); every 100 ms a Command info arrives so
+ * that the planner tick carrying Status and Pose also sends FirmwareInfo
+ * (the most frames one tick sends). Checks (robust, auto): goal reached, a
  * plan, body clearance >= the floor, all 32 obstacles within the sense
  * range at once, repulsion and floor active, NavStatus sent.
  * Phase "guide": the guide plan's worst cases with 32 obstacles
@@ -35,7 +37,7 @@
  *   PROFILE planner_direction_32=.. per_obstacle=.. follower_step=..
  *   NAV mode=.. state=.. x=.. y=.. min_clear_m=.. plans=.. slices=.. near_max=..
  *   BENCHNAV mode=.. planner_max=.. sense_max=.. velocity_max=.. (and means)
- *   SLICENAV mode=.. slice_max=.. late_max=.. navstatus_max=..
+ *   SLICENAV mode=.. slice_max=.. late_max=.. navstatus_max=.. info_max=.. planner_plain_max=..
  *   PROFILENAV near=32 nav_sense=.. nav_sense_half=.. per_near=.. nav_floor_speed=..
  *   PROFILEBOX near=32 nav_sense=.. planner_direction_32_near=.. (the same places as boxes)
  *   PLAN case=.. result=.. slices=.. expansions=.. edge_tests=..
@@ -130,6 +132,8 @@ typedef struct {
     uint8_t mode;
     scenario_ticks_t ticks;             /* robot_tick() instructions */
     scenario_stat_t nav_status_tick;    /* the velocity-only ticks that sent a NavStatus */
+    scenario_stat_t info_tick;          /* the planner ticks that sent FirmwareInfo (Command info) */
+    scenario_stat_t planner_plain;      /* the other planner ticks */
     uint32_t slices, slice_max, late_max;
     uint8_t slice_max_phase;
     uint32_t near_max;     /* most obstacles within the sense range (1 m) */

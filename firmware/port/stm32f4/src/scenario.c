@@ -14,6 +14,7 @@
 
 #define CMD_START 1u
 #define CMD_RESET 3u
+#define CMD_INFO 4u
 #define MODE_PAPER 1u
 #define MODE_ROBUST 3u
 #define MODE_AUTO 4u
@@ -602,6 +603,13 @@ static int phase_nav(scenario_t *s, uint8_t mode, scenario_nav_t *r)
         if (t % 100u == 99u) {
             send_heartbeat(s);
         }
+        if (s->robot.planner_phase + 1u == s->cfg.planner_divider &&
+            s->robot.since_status + 1u == s->cfg.status_period_ms) {
+            /* the most frames a tick can send: Command info (robotctl info
+             * while driving) before the planner tick that sends Status and
+             * Pose, every 100 ms: that tick also sends FirmwareInfo */
+            send_command(s, CMD_INFO, 0u);
+        }
         const tx_counts_t tx0 = tx_counts(s);
         const uint32_t raw = step(s);
         const uint32_t cost = raw > s->bench.counter_overhead ? raw - s->bench.counter_overhead : 0u;
@@ -630,6 +638,9 @@ static int phase_nav(scenario_t *s, uint8_t mode, scenario_nav_t *r)
             }
         } else if (kind == SCENARIO_TICK_VELOCITY && s->tx_nav_status != nav_frames) {
             stat_add(&r->nav_status_tick, cost); /* a velocity-only tick that also sent NavStatus */
+        }
+        if (kind == SCENARIO_TICK_PLANNER) {
+            stat_add(tx1.n[5] != tx0.n[5] ? &r->info_tick : &r->planner_plain, cost);
         }
         nav_frames = s->tx_nav_status;
         robot_get_snapshot(&s->robot, &snap);
@@ -673,9 +684,10 @@ static int phase_nav(scenario_t *s, uint8_t mode, scenario_nav_t *r)
         print(s, line);
         (void)fmt_format(line, sizeof line,
                          "SLICENAV mode=%s slice_max=%u slice_phase=%s late_max=%u navstatus_ticks=%u "
-                         "navstatus_max=%u",
+                         "navstatus_max=%u info_ticks=%u info_max=%u planner_plain_max=%u",
                          mode_name(mode), (unsigned)r->slice_max, phase_name(r->slice_max_phase),
-                         (unsigned)r->late_max, (unsigned)r->nav_status_tick.n, (unsigned)r->nav_status_tick.max);
+                         (unsigned)r->late_max, (unsigned)r->nav_status_tick.n, (unsigned)r->nav_status_tick.max,
+                         (unsigned)r->info_tick.n, (unsigned)r->info_tick.max, (unsigned)r->planner_plain.max);
         print(s, line);
         char frames[64];
         (void)fmt_format(line, sizeof line, "PHASES run=%s phase_max=%s %s", mode_name(mode),

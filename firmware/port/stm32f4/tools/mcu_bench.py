@@ -26,6 +26,9 @@ Each row: name, value, unit and, where the issue sets one, budget.
       paper / robust / auto in a corridor of 32 obstacles, all within the
       sense range (1 m) at once, repulsion and clearance floor active;
       navstatus: the velocity-only ticks that also sent a NavStatus frame;
+      the corridor runs send Command info every 100 ms so that the planner
+      tick with Status and Pose also sends FirmwareInfo (the most frames one
+      tick sends): ..._planner_tick_..._with_info / _without_info split them;
     thumb2_instructions_worst_tick_32_near: the worst tick of any kind and mode;
     thumb2_instructions_nav_sense_*, ..._planner_direction_*: where the
       sensing and paper's planner tick go (PROFILENAV, PROFILEBOX).
@@ -138,8 +141,14 @@ def rows_from_run(run: run_qemu.QemuRun) -> list[dict]:
                     _row(f"thumb2_instructions_per_{kind}_tick_32_near_{mode}_mean", m[f"{kind}_mean"],
                          INSTR_UNIT),
                 ]
-            rows.append(_row(f"thumb2_instructions_per_navstatus_tick_32_near_{mode}",
-                             int(slices[mode]["navstatus_max"]), INSTR_UNIT, VELOCITY_BUDGET))
+            rows += [
+                _row(f"thumb2_instructions_per_navstatus_tick_32_near_{mode}",
+                     int(slices[mode]["navstatus_max"]), INSTR_UNIT, VELOCITY_BUDGET),
+                _row(f"thumb2_instructions_per_planner_tick_32_near_{mode}_with_info", int(slices[mode]["info_max"]),
+                     INSTR_UNIT, TICK_BUDGET),
+                _row(f"thumb2_instructions_per_planner_tick_32_near_{mode}_without_info",
+                     int(slices[mode]["planner_plain_max"]), INSTR_UNIT, TICK_BUDGET),
+            ]
         rows.append(_row("thumb2_instructions_worst_tick_32_near", max(worst_planner, worst_sense), INSTR_UNIT,
                          TICK_BUDGET))
         pn = {k: int(v) for k, v in run.fields("PROFILENAV").items()}
