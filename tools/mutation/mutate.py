@@ -76,6 +76,7 @@ class Target:
     file: str
     scopes: tuple[Scope, ...]
     tests: tuple[str, ...]
+    cflags: tuple[str, ...] = ()  # added to [build] cflags for this target (e.g. sanitizers)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,7 +168,7 @@ def load_sites(path: Path) -> tuple[Build, list[Target]]:
         where = f"{path} target {n}"
         if not isinstance(t, dict):
             raise InputError(f"{where}: must be a table")
-        _check_keys(t, {"name", "file", "scope", "tests"}, where)
+        _check_keys(t, {"name", "file", "scope", "tests", "cflags"}, where)
         scopes = []
         raw_scopes = t.get("scope")
         if not isinstance(raw_scopes, list) or not raw_scopes:
@@ -185,7 +186,7 @@ def load_sites(path: Path) -> tuple[Build, list[Target]]:
         if not tests:
             raise InputError(f"{where}: 'tests' is empty")
         targets.append(Target(_take(t, "name", str, where), _take(t, "file", str, where), tuple(scopes),
-                              tuple(tests)))
+                              tuple(tests), tuple(_take(t, "cflags", list, where, []))))
     names = [t.name for t in targets]
     if len(set(names)) != len(names):
         raise InputError(f"{path}: target names repeat")
@@ -560,7 +561,7 @@ class Runner:
         self.timeouts: dict[str, float] = {}
 
     def _flags(self) -> list[str]:
-        return [*self.build.cflags, *(f"-I{self.root / d}" for d in self.build.include)]
+        return [*self.build.cflags, *self.target.cflags, *(f"-I{self.root / d}" for d in self.build.include)]
 
     def _run(self, cmd: list[str], timeout: float | None = None) -> subprocess.CompletedProcess[bytes]:
         return subprocess.run(cmd, cwd=self.root, capture_output=True, timeout=timeout)
@@ -628,7 +629,7 @@ class Runner:
             log.info("baseline %s passes in %.2f s", name, took)
 
     def _link(self, test_obj: Path, mutant_obj: Path, exe: Path) -> str | None:
-        cmd = [self.build.cc, *self.build.cflags, str(test_obj), *map(str, self.support_objs),
+        cmd = [self.build.cc, *self.build.cflags, *self.target.cflags, str(test_obj), *map(str, self.support_objs),
                *map(str, self.base_objs), str(mutant_obj), *self.build.libs, "-o", str(exe)]
         r = self._run(cmd)
         return None if r.returncode == 0 else r.stderr.decode(errors="replace").strip()
