@@ -439,8 +439,11 @@ static bool due(uint16_t *since, uint16_t period)
 
 static void telemetry(robot_t *robot)
 {
+    /* an event Status (weights applied, goal reached, ...) goes out at once
+     * and leaves the periodic one on its own phase (5 ms after a planner
+     * tick): the planner tick is the heaviest, it carries no periodic frame
+     * but Pose */
     if (due(&robot->since_status, robot->cfg.status_period_ms) || robot->status_now) {
-        robot->since_status = 0;
         robot->status_now = false;
         robot_send_status(robot);
     }
@@ -456,7 +459,8 @@ static void telemetry(robot_t *robot)
     if (due(&robot->since_nav_status, robot->cfg.nav_status_period_ms)) {
         robot_send_nav_status(robot);
     }
-    if (robot->info_now) {
+    /* FirmwareInfo waits for a tick that is not a planner tick (the next one) */
+    if (robot->info_now && (robot->planner_phase != 0u || robot->cfg.planner_divider == 1u)) {
         robot->info_now = false;
         robot_send_firmware_info(robot);
     }

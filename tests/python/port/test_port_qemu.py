@@ -108,9 +108,10 @@ def test_port_tick_cost_of_every_mode_is_measured_in_the_corridor(qemu_run):
         assert b["planner_mean"] <= b["planner_max"]
         s = slices[mode]
         assert s["navstatus_ticks"] > 0 and s["navstatus_max"] <= b["velocity_max"]
-        # Command info every 100 ms: FirmwareInfo on a planner tick, counted in its worst case
-        assert abs(s["info_ticks"] - b["planner_ticks"] / 10) <= 2
-        assert max(s["info_max"], s["planner_plain_max"]) == b["planner_max"]
+        # Command info every 100 ms, just before a planner tick: the core holds
+        # FirmwareInfo for the tick after it, so no planner tick carries one
+        assert s["info_ticks"] == 0
+        assert s["planner_plain_max"] == b["planner_max"]
         # the sense ticks pay for the distances, at most 16 at a time (paper's
         # worst one came with 14 of its half near, robust's and auto's with 16)
         assert 14 <= b["sense_near_at_max"] <= 16 and b["sense_max"] > 14 * prof["obstacle_distance"]

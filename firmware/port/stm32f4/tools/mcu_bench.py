@@ -26,9 +26,9 @@ Each row: name, value, unit and, where the issue sets one, budget.
       paper / robust / auto in a corridor of 32 obstacles, all within the
       sense range (1 m) at once, repulsion and clearance floor active;
       navstatus: the velocity-only ticks that also sent a NavStatus frame;
-      the corridor runs send Command info every 100 ms so that the planner
-      tick with Status and Pose also sends FirmwareInfo (the most frames one
-      tick sends): ..._planner_tick_..._with_info / _without_info split them;
+      the corridor runs send Command info every 100 ms just before a planner
+      tick: the core holds FirmwareInfo for the tick after it, so
+      ..._planner_tick_..._without_info is every planner tick's worst;
     thumb2_instructions_worst_tick_32_near: the worst tick of any kind and mode;
     thumb2_instructions_nav_sense_*, ..._planner_direction_*: where the
       sensing and paper's planner tick go (PROFILENAV, PROFILEBOX).
@@ -144,8 +144,6 @@ def rows_from_run(run: run_qemu.QemuRun) -> list[dict]:
             rows += [
                 _row(f"thumb2_instructions_per_navstatus_tick_32_near_{mode}",
                      int(slices[mode]["navstatus_max"]), INSTR_UNIT, VELOCITY_BUDGET),
-                _row(f"thumb2_instructions_per_planner_tick_32_near_{mode}_with_info", int(slices[mode]["info_max"]),
-                     INSTR_UNIT, TICK_BUDGET),
                 _row(f"thumb2_instructions_per_planner_tick_32_near_{mode}_without_info",
                      int(slices[mode]["planner_plain_max"]), INSTR_UNIT, TICK_BUDGET),
             ]
