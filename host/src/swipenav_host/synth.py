@@ -643,15 +643,23 @@ def apply_condition(sc: Scene, condition: str, rng: np.random.Generator) -> None
         sc.rolling_shutter = float(rng.uniform(0.6, 1.0))
     elif condition == "occlusion":
         fps = sc.fps
+        ends = {tr.t0: tr.end_frame for tr in sc.truth()}  # a stroke out of view ends at the edge
         for a in sc.actions:
             if a.kind not in ("swipe", "hold") or rng.random() > (0.8 if a.kind == "swipe" else 0.3):
                 continue
             f0, f1 = int(math.ceil(a.t0 * fps)), int(math.ceil(a.t1 * fps)) - 1
+            if a.kind == "swipe":
+                f1 = min(f1, ends.get(a.t0, f1))
             if f1 - f0 < 3:
                 continue
-            full = rng.random() < 0.4
+            # wholly hidden only inside a stroke of 6 frames or more without
+            # a flicker dropout, and seen again in its last 2 frames (a stroke
+            # hidden to its end is no swipe anybody could see)
+            full = rng.random() < 0.4 and (a.kind == "hold" or (f1 - f0 >= 5 and not a.flicker))
             n = int(rng.integers(1, 4)) if full else int(rng.integers(2, 7))
-            start = int(rng.integers(f0 + 1, max(f0 + 2, f1 - n + 1)))
+            last = f1 - 2 if full and a.kind == "swipe" else f1
+            n = min(n, max(last - f0, 1))
+            start = int(rng.integers(f0 + 1, max(f0 + 2, last - n + 2)))
             ang = float(rng.uniform(0.2, math.pi - 0.2))  # the hand holds the pen from below
             for f in range(start, min(start + n, f1 + 1)):
                 sc.occlusion[f] = (float(rng.uniform(0.9, 1.0)) if full else float(rng.uniform(0.3, 0.7)), ang)
@@ -956,6 +964,8 @@ def main(argv: list[str] | None = None) -> int:
         setup_logging(args.verbose)
         if not (16 <= args.width <= 4096 and 16 <= args.height <= 4096):
             raise UsageError(f"--width/--height {args.width}x{args.height}: expected 16..4096 pixels each")
+        if args.condition and (args.swipes or args.kind not in ("swipes", HANDHELD)):
+            raise UsageError(f"--condition {args.condition}: only for random clips of --kind swipes or handheld")
         if args.swipes:
             dirs = [d.strip() for d in args.swipes.split(",") if d.strip()]
             bad = [d for d in dirs if d not in ("right", "left")]
