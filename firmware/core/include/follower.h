@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * follower.h - path following on the potential gradient, paper eqs. (12)-(18).
  *

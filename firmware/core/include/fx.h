@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fx.h - fixed-point number formats of the portable core.
  *

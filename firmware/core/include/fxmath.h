@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fxmath.h - integer math for the core: square root, reciprocal, atan2,
  * sin/cos, angle wrap. Each function documents its input range, its

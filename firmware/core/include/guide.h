@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * guide.h - the guide path of the robust and auto modes: the shortest way
  * round the obstacle table for the robot's body, over a visibility graph of
@@ -85,6 +86,10 @@ typedef struct {
 #define GUIDE_PHASE_DONE 3u
 /* Vertex nodes whose validity one slice decides (32 x n_obstacles tests). */
 #define GUIDE_VALID_PER_SLICE 32u
+
+/* docs/navigation.md section 2: some obstacle of the table is closer to the
+ * goal than floor_m (body radius + clearance floor). */
+bool guide_goal_in_obstacle(const obstacle_table_t *table, fx_vec2_t goal, fx_t floor_m);
 
 /* Plan in one call. Writes *out when GUIDE_OK (and may write it when not). */
 guide_result_t guide_plan(const guide_job_t *job, guide_work_t *work, guide_path_t *out);

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * hal.h - the only interface between the portable core and a port (the MCU
  * port under firmware/port/, the native SIL under sim/, the unit tests).

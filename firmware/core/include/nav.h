@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * nav.h - what a robot needs beyond the paper's point robot
  * (docs/navigation.md is the specification):
@@ -94,6 +95,7 @@ typedef struct {
     uint8_t reason;              /* nav_unreachable_t */
     bool floor_active;
     bool have_path;
+    bool rest_requested;         /* the rest of a truncated path was asked for */
     uint8_t wp_index;
     uint8_t escapes;             /* saturating at 63 (NavStatus) */
     uint8_t plans;               /* wrapping */

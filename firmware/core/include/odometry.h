@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * odometry.h - pose estimate from wheel encoder counts (dead reckoning with
  * eqs. (1)-(2)). Heading is kept exactly as the integer difference of the

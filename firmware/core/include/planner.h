@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * planner.h - potential-field planner, paper eqs. (8)-(11), over an obstacle
  * table.

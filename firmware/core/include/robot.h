@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot.h - public API of the portable firmware core (the contract every
  * port, the SIL and the tests use). Everything is statically allocated by the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot_assert.h - assertions for programming errors, kept apart from bad
  * input. Bad input from the bus is answered with a CommandReject and changes

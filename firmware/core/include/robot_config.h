@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot_config.h - every default parameter of the firmware core, with its
  * unit and where the value comes from. robot_config_default() (robot.c)

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot_state.h - definition of struct robot (included by robot.h). The
  * fields are private to the core (robot.c, robot_can.c); ports, the SIL and

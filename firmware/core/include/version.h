@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * version.h - the firmware's version, reported in FirmwareInfo (with the
  * protocol fingerprint of firmware/protocol/swipenav_dbc_hash.h and the

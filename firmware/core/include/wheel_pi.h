@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * wheel_pi.h - per-wheel PI velocity loop at 1 kHz with voltage saturation and
  * anti-windup by conditional integration (the integrator holds while the

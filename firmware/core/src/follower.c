@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * follower.c - path following on the potential gradient, paper eqs. (12)-(18)
  * (API and modes: follower.h).

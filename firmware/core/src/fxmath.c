@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fxmath.c - integer math of the core (see fxmath.h for the API summary).
  *

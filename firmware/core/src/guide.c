@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * guide.c - guide path over the obstacle table (robust and auto modes), as
  * specified in docs/navigation.md section 3 (API: guide.h).
@@ -371,6 +372,18 @@ static int32_t level_rho(const guide_job_t *job, unsigned level)
                        : rb + guide_units(job->margin_m) + guide_units(GUIDE_MIN_EXTRA_M);
 }
 
+bool guide_goal_in_obstacle(const obstacle_table_t *table, fx_vec2_t goal, fx_t floor_m)
+{
+    for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
+        const obstacle_t *ob = &table->entry[i];
+        fx_unit_vec2_t away;
+        if (ob->used && obstacle_distance(ob, goal, &away) < floor_m) {
+            return true;
+        }
+    }
+    return false;
+}
+
 void guide_start(const guide_job_t *job, guide_work_t *work)
 {
     work->edge_tests = 0;
@@ -394,15 +407,10 @@ bool guide_step(const guide_job_t *job, guide_work_t *work, guide_path_t *out, g
     int r;
     switch (work->phase) {
     case GUIDE_PHASE_GOAL: {
-        const fx_t floor_m = job->body_radius_m + job->margin_m;
-        for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
-            const obstacle_t *ob = &job->table.entry[i];
-            fx_unit_vec2_t away;
-            if (ob->used && obstacle_distance(ob, job->goal, &away) < floor_m) {
-                *result = GUIDE_GOAL_IN_OBSTACLE;
-                work->phase = GUIDE_PHASE_DONE;
-                return true;
-            }
+        if (guide_goal_in_obstacle(&job->table, job->goal, job->body_radius_m + job->margin_m)) {
+            *result = GUIDE_GOAL_IN_OBSTACLE;
+            work->phase = GUIDE_PHASE_DONE;
+            return true;
         }
         build_graph(job, level_rho(job, 1u), work);
         work->level = 1u;

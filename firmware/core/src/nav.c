@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * nav.c - body clearance, the clearance floor, and the robust / auto
  * following of the guide path (API: nav.h; specification:
@@ -203,6 +204,7 @@ static void install_result(nav_t *nav)
     if (nav->result_code == (uint8_t)GUIDE_OK) {
         nav->path = nav->result;
         nav->have_path = true;
+        nav->rest_requested = false;
         nav->wp_index = 0;
         nav->best_valid = false;
         nav->plans = (uint8_t)((nav->plans + 1u) & 31u);
@@ -356,8 +358,9 @@ nav_state_t nav_step(nav_t *nav, const nav_input_t *in, follower_output_t *out)
         } else {
             nav->state = (limited && v == 0 && v0 > 0) ? NAV_FLOOR_HOLD : NAV_TRACKING;
         }
-        if (nav->path.truncated && (unsigned)nav->wp_index + 1u >= nav->path.count &&
+        if (nav->path.truncated && !nav->rest_requested && (unsigned)nav->wp_index + 1u >= nav->path.count &&
             dist_fx(in->pos, target) < NAV_SWITCH_RADIUS_M) {
+            nav->rest_requested = true; /* once per path */
             nav_request_plan(nav); /* the rest of a path longer than GUIDE_MAX_WAYPOINTS */
         }
     }

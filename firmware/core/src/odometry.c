@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * odometry.c - dead reckoning from the two wheel encoders, 1 kHz.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * planner.c - potential-field planner, paper eqs. (8)-(11), over the obstacle
  * table (see planner.h for the API).

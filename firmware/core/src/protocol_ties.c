@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * protocol_ties.c - compile-time ties between the core's hand-written enums
  * and the codec generated from protocol/swipenav.dbc (the *_CHOICE values of

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot.c - the firmware core's control loop and state machine.
  *
@@ -198,7 +199,19 @@ void robot_do_start(robot_t *robot, follow_mode_t mode_or_0)
         robot->follow_mode = mode_or_0;
     }
     if (nav_mode(robot->follow_mode)) {
+        const fx_vec2_t goal = { robot->goal_x_m, robot->goal_y_m };
         nav_begin(&robot->nav); /* plan from here, then follow */
+        /* section 2: a goal the body cannot stand at is refused at Start */
+        if (guide_goal_in_obstacle(&robot->obstacles, goal,
+                                   robot->nav_params.body_radius_m + robot->nav_params.margin_m)) {
+            zero_drive(robot);
+            robot->nav.state = NAV_UNREACHABLE;
+            robot->nav.reason = NAV_REASON_GOAL_IN_OBSTACLE;
+            robot->nav.request = false;
+            robot->state = ROBOT_STATE_UNREACHABLE;
+            robot->status_now = true;
+            return;
+        }
     } else {
         robot->nav.state = NAV_OFF;
         robot->nav.reason = NAV_REASON_NONE;
@@ -341,6 +354,7 @@ static void planner_step(robot_t *robot)
         const bool have_dir = planner_direction(&robot->obstacles, goal, robot->w_g, robot->w_o, pos, &dir);
         follower_step(&robot->cfg.follower, robot->follow_mode, have_dir, dir, robot->odo.theta_rad,
                       goal_distance(robot), &robot->follow);
+        robot->nav.state = NAV_OFF;
         if (robot->sense.near != 0u && !robot->follow.at_goal) {
             /* the clearance floor holds in paper and practical mode too;
              * the planner itself keeps the paper's point robot */
@@ -349,6 +363,9 @@ static void planner_step(robot_t *robot)
             fx_t v;
             fx_sincos(robot->odo.theta_rad, &s, &c);
             v = nav_floor_speed(&robot->sense, robot->follow.v_mps, c, s, robot->nav_params.margin_m, &limited);
+            /* NavStatus: floor_hold in every mode (section 6) */
+            robot->nav.state = (limited && v == 0 && robot->follow.v_mps > 0) ? (uint8_t)NAV_FLOOR_HOLD
+                                                                              : (uint8_t)NAV_OFF;
             if (limited) {
                 robot->nav.floor_active = true;
                 robot->follow.v_mps = v;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot_can.c - the CAN side of the core: decoding and checking every
  * command of protocol/swipenav.dbc (through the cantools-generated codec:
@@ -382,7 +383,9 @@ static int on_set_nav_params(robot_t *robot, const can_frame_t *f, reject_reason
         return -1;
     }
     robot->nav_params = p;
-    nav_request_plan(&robot->nav);
+    if (m.set_body_radius != 0u || m.set_clearance_margin != 0u || m.set_clearance_target != 0u) {
+        nav_request_plan(&robot->nav); /* the plan's inflation changed (section 4); the w_o bounds do not */
+    }
     return 0;
 }
 
@@ -510,7 +513,7 @@ void robot_send_nav_status(robot_t *robot)
     struct swipenav_can_nav_status_t m = { 0 };
     uint8_t buf[SWIPENAV_CAN_NAV_STATUS_LENGTH];
     const bool nav_on = robot->follow_mode == FOLLOW_ROBUST || robot->follow_mode == FOLLOW_AUTO;
-    m.nav_state = nav_on ? robot->nav.state : (uint8_t)NAV_OFF;
+    m.nav_state = robot->nav.state; /* paper / practical: off, or floor_hold */
     m.floor_active = robot->nav.floor_active ? 1u : 0u;
     m.waypoint_index = nav_on && robot->nav.have_path ? robot->nav.wp_index : 0u;
     m.waypoint_count = nav_on && robot->nav.have_path ? robot->nav.path.count : 0u;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot_internal.h - functions shared by robot.c (control, state machine)
  * and robot_can.c (command decoding, telemetry). Not part of the API.

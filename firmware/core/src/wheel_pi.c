@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * wheel_pi.c - per-wheel PI velocity loop, 1 kHz, voltage saturation and
  * anti-windup. The plant it closes is one wheel of paper eq. (3) (mass matrix

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Golden suite of the navigation modes (docs/navigation.md): the fixed-point
 firmware in the lockstep SIL against the float64 reference model
 (reference_nav.py), scene by scene, from the same compiled inputs.
@@ -11,8 +12,9 @@ the floor's exponential approach is a matter of rounding (fixed point reaches
 0, float64 only tends to it), so tracking/floor_hold pairs at the floor are
 allowed.
 
-Four differences of the firmware from docs/navigation.md are pinned as strict
-xfails (they pass, and so fail here, once the firmware is fixed).
+Four differences of the firmware from docs/navigation.md that this suite
+found (goal_in_obstacle at Start, floor_hold in paper mode, no replan on new
+w_o bounds, one replan of a truncated path) are fixed; their tests stay.
 """
 
 from __future__ import annotations
@@ -55,8 +57,7 @@ SCENES = [
 # with its pose and clearances floored to Q16.16 (a 15 um change) deviates
 # 7-8 mm, as much as the SIL does, so only the decisions are compared here.
 DECISION_ONLY_SCENES = ["nav_slot_auto"]
-# Known firmware deviations (see the xfails below) make these columns differ
-# in these scenes; everything else is compared there too.
+# Scenes of the four tests at the end (once firmware deviations, now fixed).
 GOAL_IN_OBSTACLE_SCENE = "nav_goal_in_obstacle_auto"
 SLALOM_SCENE = "nav_slalom_robust"
 PAPER_FLOOR_SCENE = "nav_floor_paper"
@@ -209,10 +210,10 @@ def test_sil_nav_status_reports_the_reference_decisions(golden_nav, scene: str) 
                 near_change(ts, series["state"], t):
             continue
         at_floor = r.clearance < margin + N.NAV_FLOOR_BUFFER + 0.001
-        if at_floor and {s["nav_state"], r.nav_state} <= {N.NAV_TRACKING, N.NAV_FLOOR_HOLD}:
+        # at the floor, v = 0 is reached exactly in fixed point and only
+        # approached in float: tracking (off in paper mode) or floor_hold
+        if at_floor and {s["nav_state"], r.nav_state} <= {N.NAV_OFF, N.NAV_TRACKING, N.NAV_FLOOR_HOLD}:
             continue
-        if scene == PAPER_FLOOR_SCENE and r.nav_state == N.NAV_FLOOR_HOLD:
-            continue  # the xfail below
         assert s["nav_state"] == r.nav_state, f"nav_state {s['nav_state']} vs {r.nav_state} at t={t}"
         checked += 1
     assert checked > 0 or scene in (GOAL_IN_OBSTACLE_SCENE, "nav_enclosed_robust")
@@ -225,9 +226,6 @@ def test_the_tie_is_broken_to_the_same_side_by_both(golden_nav) -> None:
         assert y[np.argmin(np.abs(x - 2.0))] > 0.5  # the +y side, round the circle at (2, 0)
 
 
-@pytest.mark.xfail(strict=True, reason="firmware: goal_in_obstacle is found at the first plan (t = 20 ms), "
-                                       "not at Start as docs/navigation.md section 2 says; meanwhile auto "
-                                       "has moved w_o to w_o_min")
 def test_sil_reports_goal_in_obstacle_at_start(golden_nav) -> None:
     g = golden_nav(GOAL_IN_OBSTACLE_SCENE)
     t, st = g.sil.trace.col("t_s"), g.sil.trace.col("state")
@@ -235,9 +233,6 @@ def test_sil_reports_goal_in_obstacle_at_start(golden_nav) -> None:
     assert g.sil.trace.col("w_o")[-1] == pytest.approx(g.ref.col("w_o")[-1], abs=1e-3)
 
 
-@pytest.mark.xfail(strict=True, reason="firmware: nav_state stays off in paper mode while the floor holds the "
-                                       "robot (v = 0, v0 > 0); docs/navigation.md section 6 (every mode) says "
-                                       "floor_hold")
 def test_sil_reports_floor_hold_in_paper_mode(golden_nav) -> None:
     g = golden_nav(PAPER_FLOOR_SCENE)
     assert (g.ref.col("nav_state") == N.NAV_FLOOR_HOLD).any()
@@ -252,9 +247,6 @@ def test_bounds_scene_paths_agree(golden_nav) -> None:
     assert g.ref.col("w_o")[g.ref.col("t_s") > 4.1].min() == pytest.approx(0.5)  # the new bounds act
 
 
-@pytest.mark.xfail(strict=True, reason="firmware: a SetNavParams that sets only the w_o bounds replans; "
-                                       "docs/navigation.md section 4 replans on a new body radius / margin / "
-                                       "target only (the DBC comment says 'robust and auto replan')")
 def test_sil_does_not_replan_on_new_w_o_bounds(golden_nav) -> None:
     g = golden_nav("nav_bounds_auto")
     assert g.nav[-1].plans == 1
@@ -284,9 +276,6 @@ def test_sil_takes_the_reference_decisions_in_an_ill_conditioned_scene(golden_na
         assert compute_metrics(tr, obst, goal, 0.2).min_clearance_m >= margin
 
 
-@pytest.mark.xfail(strict=True, reason="firmware: reaching the last waypoint of a truncated path requests two "
-                                       "plans (plans +2, at 138.10 and 138.11 s in the slalom), one from a pose "
-                                       "10 ms later; docs/navigation.md 3-4: one reach, one request")
 def test_sil_replans_a_truncated_path_once(golden_nav) -> None:
     g = golden_nav(SLALOM_SCENE)
     assert g.nav[-1].plans == 2  # the first 48 waypoints, then the remaining 41
