@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # swipenav - top-level build.
 #
 #   make demo    the paper's Figure 5 through the SIL (build/demo/)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # firmware/firmware.mk - the portable core and the generated CAN codec, built
 # natively (plain and with ASan+UBSan) for the unit tests and the SIL, plus
 # the cmocka unit tests in tests/c/.

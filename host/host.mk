@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # host/host.mk - the host side (swipenav_host: gesture-daemon, robotctl).
 # Its pytest suite is tests/python/host (run by `make test-python`); this
 # fragment adds the benchmark and a quick test target of its own.

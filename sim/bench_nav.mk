@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # sim/bench_nav.mk - the navigation benchmark (issue 8): the seeded scene
 # suite (swipenav_sim.scenes, ground truth from shapely + networkx) run in
 # modes paper, robust and auto through the lockstep SIL, in batches over two

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # sim/pysim.mk - the Python side of the simulation (package swipenav_sim):
 # the paper's Figure 5 demo and the SIL speed benchmark.
 #

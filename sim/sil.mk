@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # sim/sil.mk - the C side of the simulation: the DC-motor + body plant
 # (sim/plant), the lockstep software-in-the-loop program that links the real
 # firmware core (sim/sil), the tick benchmark, and their cmocka tests

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Merge the benchmark parts (build/bench/*.part.json) into results.json and
 print them as a table.
 

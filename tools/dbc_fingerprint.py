@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Write firmware/protocol/swipenav_dbc_hash.h: the protocol fingerprint of the
 DBC (swipenav_host.protocol.fingerprint) that the firmware reports in
 FirmwareInfo.dbc_hash. `make protocol-regen` runs it after cantools;

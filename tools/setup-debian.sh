@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # Install the Debian packages listed in tools/debian-packages.txt that are not
 # installed yet. Idempotent: prints nothing and does nothing when all are there.
 set -euo pipefail

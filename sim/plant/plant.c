@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * plant.c - DC-motor + body plant, paper eqs. (1)-(7) with the corrected mass
  * matrix (design NOTES.md section 2). See plant.h for the model and the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * plant.h - DC-motor + body plant of the two-wheel differential robot, paper
  * eqs. (1)-(7), for the SIL (sim/ only: doubles are fine here, never in

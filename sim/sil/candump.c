@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * candump.c - candump -l log lines, see candump.h.
  */

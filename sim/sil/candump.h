@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * candump.h - candump -l log lines (can-utils' log format, also written and
  * read by python-can's CanutilsLogWriter / LogReader):

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * cli_args.h - command-line helpers shared by the SIL programs
  * (swipenav-sil, swipenav-sil-can): the one form of a usage error, and

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # sim/sil/cli_test.sh - end-to-end checks of the swipenav-sil command line:
 # usage errors, FILE:LINE messages for bad inputs (and no output written),
 # the exact trace header, the frame delivery tick, log_t0, --trace-every,

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * conf.c - flat `key = number` reader, see conf.h for the accepted subset.
  */

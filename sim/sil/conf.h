@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * conf.h - reader of the flat `key = number` files of the SIL: the plant file
  * (sim/params/plant.toml) and the scenario files (*.conf).

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * main_lockstep.c - swipenav-sil: the lockstep software-in-the-loop run.
  *

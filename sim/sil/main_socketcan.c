@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * main_socketcan.c - swipenav-sil-can: the real-time software-in-the-loop
  * robot on a SocketCAN interface.

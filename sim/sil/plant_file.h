@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * plant_file.h - plant parameters from a flat key = number file
  * (sim/params/plant.toml) and from `plant.<key>` overrides of a scenario file.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot_assert_abort.c - the core's assertion hook (robot_assert.h) for the
  * hosted programs (both SIL programs, the port's native scenario): a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * sil_frames.c - see sil_frames.h. Physical values are scaled to the DBC's
  * raw integers here (sim code: doubles allowed) and range-checked with the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * sil_frames.h - operator frames built in C with the generated codec
  * (firmware/protocol/swipenav_can.h): for the tick benchmark and the SIL

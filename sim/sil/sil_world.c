@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * sil_world.c - plant + real firmware core in 1 ms lockstep, see sil_world.h.
  */

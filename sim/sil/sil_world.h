@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * sil_world.h - one simulated robot: the plant (sim/plant) wired to the real
  * firmware core (robot_t) through a robot_hal_t, advanced in 1 ms lockstep.

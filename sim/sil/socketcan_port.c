@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * socketcan_port.c - raw AF_CAN socket for the real-time SIL, see
  * socketcan_port.h.

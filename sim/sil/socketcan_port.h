@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * socketcan_port.h - the SIL's CAN "controller" on Linux SocketCAN: one raw
  * AF_CAN socket bound to a named interface (vcan0, can0), non-blocking, with

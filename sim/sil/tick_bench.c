@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * tick_bench.c - swipenav-tick-bench: cost of one robot_tick() of the real
  * firmware core, built natively, with 32 obstacles, a goal and the robot

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * trace_csv.c - the per-tick trace CSV of both SIL programs (swipenav-sil and
  * swipenav-sil-can): one header, one row format, so a live run's trace and its

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * trace_csv.h - the SIL trace: CSV with the header sil_trace_header, one row
  * per traced tick (true pose from the plant, estimate and set points from the

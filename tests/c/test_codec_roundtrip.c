@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_codec_roundtrip.c - the generated codec (firmware/protocol/
  * swipenav_can.c, cantools --no-floating-point-numbers) against an

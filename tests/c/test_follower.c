@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_follower.c - the path follower (paper eqs. 12-18, with NOTES.md
  * section 2's corrections: phi from Rot(-theta), q = 1) against a long double

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_fxmath.c - the integer math of firmware/core/src/fxmath.c against
  * libm (long double), densely over each function's whole input range, and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_guide.c - the guide planner (firmware/core/src/guide.c) against
  * independent geometry: octagons contain the inflated obstacles and have

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_guide_mutants.c - the goal-in-obstacle check of guide_step() at its
  * edges, which the mutation run (tools/mutation, target guide) found

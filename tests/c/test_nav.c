@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_nav.c - body clearance, the clearance floor, the bounded repulsion,
  * auto's w_o and the progress watchdog of nav.c against their definitions in

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_nav_mutants.c - the checks of nav.c that the mutation run
  * (tools/mutation/mutate.py, target nav) found untested, at their exact

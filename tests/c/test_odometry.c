@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_odometry.c - odometry.c on known wheel motions against exact
  * geometry (computed in double from the integer counts and the configured

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_odometry_fast_paths.c - odometry.c's one-multiply fast paths are
  * bit-identical to exact 128-bit arithmetic at every geometry that

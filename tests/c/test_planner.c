@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_planner.c - the fixed-point potential planner (eqs. 8-11, sign per
  * NOTES.md section 2) against an independent long double model written here

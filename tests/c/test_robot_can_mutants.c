@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_robot_can_mutants.c - the checks of robot_can.c that the mutation run
  * (tools/mutation/mutate.py, target robot_can) found untested: each test

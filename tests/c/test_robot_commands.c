@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_robot_commands.c - robot_on_can_frame() (robot_can.c) against the DBC:
  * every reject path leaves the whole robot_t unchanged except reject_count

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_robot_control.c - closed loop: robot_tick() (odometry, planner,
  * follower, wheel PI) driving a small plant model inside the test:

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_robot_mutants.c - the checks of robot.c that the mutation run
  * (tools/mutation/mutate.py, target robot) found untested: every bound of

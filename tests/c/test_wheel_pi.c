@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_wheel_pi.c - the 1 kHz wheel PI loop (wheel_pi.c) against a
  * first-order DC-motor model of one wheel of paper eq. (3), NOTES 3 values:

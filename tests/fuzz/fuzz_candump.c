@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fuzz_candump.c - libFuzzer harness of the SIL's candump -l reader
  * (sim/sil/candump.c): the input is a whole log file, read from memory with

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fuzz_plant_defaults.h - the plant of sim/params/plant.toml for the SIL
  * configuration harness (the scenario's plant.<key> overrides apply to it),

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fuzz_plant_file.c - libFuzzer harness of the SIL's plant file reader
  * (sim/sil/plant_file.c over sim/sil/conf.c): the input is a whole plant

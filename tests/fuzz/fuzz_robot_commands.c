@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fuzz_robot_commands.c - libFuzzer harness of the firmware core's command
  * handler (robot_can.c) fed frame sequences, with the robot ticking, moving

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fuzz_sil_conf.c - libFuzzer harness of the SIL configuration reader: the
  * flat `key = number` parser (sim/sil/conf.c) and the scenario loader

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # tools/fuzz/fuzz.mk - libFuzzer harnesses (tests/fuzz/, see its README):
 # the firmware core's command handler fed frame sequences, the SIL's candump
 # reader, its configuration reader (conf.c + the scenario loader) and its

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
 # tools/fuzz/run.sh - run each libFuzzer harness for SECONDS from a copy of
 # its committed seed corpus (tests/fuzz/corpus/NAME; the copy grows, the
 # committed files stay as they are), print one line per harness

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Generate the constant tables and polynomial coefficients of
 firmware/core/src/fxmath.c (run once; the output is pasted into fxmath.c and
 tests/c/test_fxmath.c re-derives every table entry from libm).

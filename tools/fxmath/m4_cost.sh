@@ -1,4 +1,5 @@
 #!/bin/bash
+# SPDX-License-Identifier: MIT
 # Thumb-2 instruction count of one planner step (planner_direction, 32
 # obstacles, + follower_step) on a Cortex-M4 build (-O2 and -Os), executed in
 # QEMU (mps2-an386) with one instruction per translation block; the trace

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Rough Cortex-M4 cycle estimate from an executed-PC list (one address per
 line, as m4_cost.sh extracts from a QEMU trace) and the ELF's disassembly.
 

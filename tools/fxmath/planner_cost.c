@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * planner_cost.c - workload for estimating the cost of one 100 Hz planner
  * step (planner_direction with a full 32-entry obstacle table, then

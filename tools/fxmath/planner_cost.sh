@@ -1,4 +1,5 @@
 #!/bin/bash
+# SPDX-License-Identifier: MIT
 # Instruction count of planner_direction (32 obstacles) and follower_step per
 # call, native build (-O2) under valgrind callgrind. x86-64 instructions are
 # only a proxy for Cortex-M4 cycles (the M4 needs ~2-4 instructions per 64-bit

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # tools/mutation/mutation.mk - mutation testing of the firmware's safety
 # checks (tools/mutation/mutate.py; targets and equivalent mutants in
 # tools/mutation/*.toml).

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Round-trip latency of a w_o command over SocketCAN (make bench-vcan).
 
 Starts the real-time SIL robot (swipenav-sil-can) on a vcan interface, sends

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # tools/vcan-vm/vm.mk - the SocketCAN side: the real-time SIL on a CAN
 # interface, the VM that gives this CI machine (kernel without CAN) a real
 # vcan0, the end-to-end tests over vcan0 and the vcan round-trip bench.

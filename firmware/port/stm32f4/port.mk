@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # firmware/port/stm32f4/port.mk - the STM32F405/407 firmware image (issue 5).
 #
 #   make firmware        build/firmware/stm32f4/swipenav.{elf,bin,hex,map}

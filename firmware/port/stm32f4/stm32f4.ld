@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * stm32f4.ld - linker script for the STM32F405/407 (RM0090 2.3 memory map):
  * 1 MiB flash at 0x08000000 (aliased at 0 when booting from flash), 128 KiB

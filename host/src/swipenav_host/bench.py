@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """make bench: frames per second of the gesture pipeline on one core.
 
 The detection + swipe classification of gesture-daemon (Pipeline) runs over

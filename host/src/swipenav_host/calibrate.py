@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """gesture-daemon calibrate: learn the binarisation thresholds from a few
 seconds of the lit pen moving in front of the camera.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The daemon's CAN link to one robot node, through python-can only.
 
 * Opens the bus with can.Bus(**kwargs): the options not given come from

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Frame sources: a camera (index or device path) that survives being missing
 or unplugged, and a video file for replays.
 

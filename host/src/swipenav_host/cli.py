@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Command-line helpers shared by gesture-daemon, robotctl and the synth tool:
 an ArgumentParser whose errors are one line (exit status 2, no traceback),
 value parsers that name the expected form, python-can options, logging."""

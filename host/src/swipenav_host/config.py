@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Configuration of the gesture daemon: detector thresholds, swipe classifier,
 w_o policy, capture and CAN settings, loaded from a TOML file.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The operator console: a local web page served by gesture-daemon --console.
 
 One page (``console_static/``: plain HTML, CSS and JavaScript, nothing loaded

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """make bench: gesture-daemon's frames per second with the console off and on.
 
 The daemon (detection, classification, w_o policy; no CAN) runs over 640x480

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """gesture-daemon: the operator side of the paper's gesture interface.
 
 Camera (or a recorded video) -> light-pen detection -> swipe classifier ->

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Light-pen detection, paper section 2.2: binarise the camera frame, clean it
 with morphological opening and closing, and extract the lit objects.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Scoring the detection pipeline against ground truth (tests and benches).
 
 A detected swipe (direction, frame) matches a ground-truth swipe of the same

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Which firmware a robot runs and which DBC it was built from.
 
 The robot sends FirmwareInfo after every power-on and Command reset, and on

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The preview picture: the camera frame with the binary mask tinted in, the
 blobs, the tracks (the pen's in yellow) and the latest swipes and w_o."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Where swipes become commands.
 
 * w_o (paper Figure 4): a right swipe raises the repulsive weight w_o of

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The swipenav CAN protocol: the project's DBC plus the node-id layout.
 
 The DBC (``protocol/swipenav.dbc``, shipped in this package as

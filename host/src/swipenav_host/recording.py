@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Session recordings as MCAP, the file format Foxglove and the robotics
 tools open: the camera, the detections and swipes, every CAN frame raw and
 decoded, the robot's pose and the map.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """robotctl: the rest of the swipenav CAN protocol from the command line.
 
 Every frame is encoded with cantools from the project's DBC (protocol.encode)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Tracking the pen and classifying swipes (paper section 2.2, Figure 4).
 
 Per the paper, the gesture input is generated from the device state of the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """swipenav-bench-sil: simulation speed of the lockstep SIL against the float
 reference model on the Figure 5 gesture scenario, measured in the same run.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """swipenav-bench-nav: the navigation benchmark (`make bench-nav`).
 
 Generates the scene suite (swipenav_sim.scenes: seeded families, ground truth

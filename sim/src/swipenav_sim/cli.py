@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """swipenav-scenario: validate, compile and run scenario files.
 
     swipenav-scenario check sim/scenarios/*.toml

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Comparing two runs of the same scenario (SIL vs reference model)."""
 
 from __future__ import annotations

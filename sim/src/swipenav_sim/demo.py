@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """swipenav-demo-fig5: the paper's Figure 5 through the lockstep SIL, and
 the two navigation modes beyond it (docs/navigation.md).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Running a compiled scenario: through the lockstep SIL binary (the real
 fixed-point firmware core against the C plant) or through the float
 reference model. Both produce the same trace columns."""

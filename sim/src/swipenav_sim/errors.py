@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Exceptions of swipenav_sim that the command-line tools turn into a one-line
 message and exit status 2 (bad input) instead of a traceback."""
 

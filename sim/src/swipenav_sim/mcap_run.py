@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """swipenav-scenario run --mcap: a SIL or reference run as an MCAP file that
 Foxglove opens like a recorded session (swipenav_host.recording writes both).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Metrics of one run, from its trace and the scenario's obstacles.
 
 * path_length_m: length of the true (plant) path over the whole trace, the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Parameters shared with the C side, read from the files the C side uses.
 
 * The plant: ``sim/params/plant.toml`` (flat ``key = number``; the SIL reads

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Plots of runs (matplotlib, Agg backend: no display needed)."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Float64 reference model of the whole robot: plant, wheel PI loops,
 odometry, potential planner, path follower and command handling.
 

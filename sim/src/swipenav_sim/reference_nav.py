@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Float64 reference of the navigation modes of docs/navigation.md: the body
 clearance and its floor (every mode), the guide planner (section 3), the
 robust/auto follower (section 5), the progress watchdog and escape (section

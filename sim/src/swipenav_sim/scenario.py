@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Scenario files (sim/scenarios/*.toml): format, validation and compiler.
 
 A scenario is what a person writes to describe one simulated run: the start

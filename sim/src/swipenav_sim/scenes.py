@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The navigation scene suite: a seeded, deterministic generator of scene
 families, each scene labelled with ground truth from shapely + networkx
 (swipenav_sim.shortest), for `make bench-nav` (swipenav_sim.bench_nav).

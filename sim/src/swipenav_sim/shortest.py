@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Ground truth for the navigation benchmark: the shortest path a round body
 can drive among the scene's obstacles, and whether one exists at all.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Run traces: the SIL's --trace CSV and the reference model's output share
 these columns (one row every trace_every ticks of 1 ms).
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * scenario_native.c - the QEMU image's built-in scenario (scenario.c)
  * compiled natively against the native core: prints the same SCENARIO and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* test_port_bxcan.c - the pure arithmetic of the bxCAN driver
  * (firmware/port/stm32f4/src/bxcan_calc.c): bit timing and CAN_BTR,
  * acceptance filter values, mailbox words, error status. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* test_port_bxcan_driver.c - the bxCAN driver (hw_bxcan.c) at register
  * level, compiled natively with PORT_REG_MOCK: CAN1 and RCC are structs in
  * RAM, the busy-waits and the NVIC are simulated here. Checks the RM0090

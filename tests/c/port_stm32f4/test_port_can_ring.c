@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* test_port_can_ring.c - the SPSC frame ring between the CAN interrupts and
  * the main loop (firmware/port/stm32f4/src/can_ring.c). */
 #include <setjmp.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* test_port_fmt_plant.c - the debug log's integer formatter (fmt.c, checked
  * against the C library's snprintf) and the QEMU loop-back plant
  * (loopback_plant.c). */

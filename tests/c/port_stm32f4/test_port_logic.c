@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* test_port_logic.c - encoder wrap-around extension, H-bridge command
  * mapping, IWDG prescaler/reload, USART BRR
  * (firmware/port/stm32f4/src/port_logic.c). */

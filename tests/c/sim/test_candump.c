@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_candump.c - candump -l log lines of the SIL (sim/sil/candump.c): what
  * is accepted, every kind of malformed or unsupported line with its reason,

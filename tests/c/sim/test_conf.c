@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_conf.c - the flat `key = number` reader of the SIL (sim/sil/conf.c):
  * the accepted TOML subset, and a FILE:LINE reason for everything else.

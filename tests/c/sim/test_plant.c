@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_plant.c - the SIL plant (sim/plant/plant.c): eqs. (1)-(7) with the
  * corrected mass matrix, RK4 accuracy, saturation, encoder quantisation, and

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_sil_world.c - the SIL world (sim/sil/sil_world.c): the plant wired to
  * the real firmware core through the HAL, the lockstep timeline, TX frames,

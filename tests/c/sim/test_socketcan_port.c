@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_socketcan_port.c - the real-time SIL's SocketCAN port
  * (sim/sil/socketcan_port.c) on this kernel, which has no AF_CAN: the

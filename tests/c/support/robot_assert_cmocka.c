@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot_assert_cmocka.c - the core's assertion hook (robot_assert.h) in the
  * cmocka tests: hands the failure to cmocka's mock_assert, so a test can

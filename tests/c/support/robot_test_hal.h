@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * robot_test_hal.h - a recording fake of the robot HAL (hal.h) for the core's
  * unit tests: captures every CAN frame the core sends and the last motor

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * test_rng.h - deterministic pseudo-random inputs for the C tests
  * (xorshift64*). Define TEST_RNG_SEED before including it to give a test its

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The README's commands are real: every `make` target it names exists, and
 every gesture-daemon / robotctl / swipenav-scenario command line it shows is
 accepted by that tool's argument parser (parsed, not run: no camera or CAN

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """End-to-end tests over a real SocketCAN bus (vcan0).
 
 They need a kernel with SocketCAN and a vcan0 that is up. `make test-vcan`

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Helpers of the end-to-end tests (tests/python/e2e): the bus recorder, the
 real-time SIL processes, firmware constants. See conftest.py."""
 

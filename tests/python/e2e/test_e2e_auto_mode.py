@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Gesture daemon -> vcan0 -> SIL firmware in auto mode, end to end.
 
 The robot (node 1) drives in `auto` mode (docs/navigation.md section 8: it

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The robot on a hostile bus: floods of other ids, malformed commands for
 this node, error frames. No control deadline may be missed, every malformed
 command must be rejected (one CommandReject each, with the right reason) and

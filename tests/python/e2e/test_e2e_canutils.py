@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """can-utils and cantools against the SIL robot on vcan0.
 
 One session (module fixture) driven only by `cansend` command lines, recorded by

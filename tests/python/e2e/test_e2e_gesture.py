@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Gesture daemon -> vcan0 -> SIL firmware, end to end.
 
 A synthetic light-pen video with four left swipes (swipenav_host.synth, the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The real-time SIL's command line: bad input is one clear line and exit
 status 2, a missing interface is exit status 1 naming it, and a run with a
 duration ends by itself with its statistics."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Two robots with different node ids on one vcan0: each obeys only the
 frames with its own node id (the upper 6 bits of the 11-bit id), and so does
 the robotctl CLI addressing one of them."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """gesture-daemon on a real V4L2 driver: vivid's video capture, fed through
 its looped-back video output, -> OpenCV's V4L2 back end -> SetWeights on
 vcan0 -> the SIL robot; then the camera is unplugged and plugged back.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The committed C codec (firmware/protocol/swipenav_can.{c,h}) is exactly what
 cantools generates from protocol/swipenav.dbc now, apart from the timestamp
 line. Fails when someone edits the DBC without `make protocol-regen`, or edits

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The portable core includes no MCU header: every #include in
 firmware/core/{src,include} is either one of its own headers (or the generated
 codec's swipenav_can.h) or one of <stdint.h>, <stdbool.h>, <stddef.h>,

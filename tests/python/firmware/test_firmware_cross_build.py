@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The portable core cross-compiles for Cortex-M (arm-none-eabi-gcc -mthumb):
 Cortex-M4 hard-float and Cortex-M0+ (no FPU), -std=c99 -Wall -Wextra -Werror
 -Os; the M0+ objects need no soft-float helper (__aeabi_f* / __aeabi_d*), the

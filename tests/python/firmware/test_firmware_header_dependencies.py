@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Objects depend on the headers they include (-MMD -MP), not on every
 header: editing a header rebuilds what includes it and nothing else.
 Checked with make's dry run (-n) and -W HEADER ("pretend it was just

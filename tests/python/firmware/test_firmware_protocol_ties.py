@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """A DBC change that moves a reject reason, a robot state, a follow mode, a
 navigation state or an unreachable reason breaks the firmware build:
 firmware/core/src/protocol_ties.c ties the core's enums to the codec's

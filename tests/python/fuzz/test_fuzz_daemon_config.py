@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Hypothesis on the gesture daemon's configuration (swipenav_host.config):
 every TOML text — each section's keys with values of the right type near
 their defaults, of the wrong type, out of range, unknown sections and keys,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Hypothesis on the scenario compiler (swipenav_sim.scenario): every TOML
 text — well-formed scenarios with values of the wrong type, out of range,
 unknown keys, broken TOML — is either accepted and compiles, or refused with

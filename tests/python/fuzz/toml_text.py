@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """TOML text of generated documents for the Hypothesis tests: values of any
 type written as TOML (inline tables and arrays), and character-level
 mutations of the text so that the TOML parser's own errors are reached too."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Fixtures of the host tests: generated video clips (once per session) and a
 fake robot on python-can's virtual bus."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """CameraSource on test doubles of cv2.VideoCapture: the requested mode is
 checked (an error at start, a failed attempt after an unplug), the reader
 thread keeps idle() going while no frame comes, --camera-mode and

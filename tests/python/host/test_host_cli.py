@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The command lines as a user runs them: --help, bad input (one line, exit
 status 2, no traceback), missing camera and CAN, recording, preview."""
 

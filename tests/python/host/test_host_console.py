@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """gesture-daemon --console without a browser: the address forms and their
 errors, the loopback default and the warning for other hosts, /api/state on a
 replay with frames from the bus (Status and NavStatus decoded in full through

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The operator console in a real browser: Debian's chromium, headless,
 driven by Selenium through the system chromedriver (no driver or browser
 download). gesture-daemon --console replays a generated swipe clip at its

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """gesture-daemon on python-can's virtual bus: its frames decoded with
 cantools from the repository's DBC and checked value by value, the latency of
 the w_o frame, heartbeats, robot reports, CAN and camera failures."""

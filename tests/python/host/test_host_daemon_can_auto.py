@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """gesture-daemon with the navigation modes, on python-can's virtual bus: in
 the robot's auto mode a swipe moves the clearance target (SetNavParams with
 only set_clearance_target, decoded with cantools from the repository's DBC)

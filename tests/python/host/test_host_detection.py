@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The detection pipeline on generated clips: precision, recall, latency of
 the swipe decision, and the false-swipe rate on long no-swipe video."""
 

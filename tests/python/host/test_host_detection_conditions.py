@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The detection pipeline under harder light (issue 9): per condition,
 precision and recall >= 0.98 and every swipe decided within 2 frames of the
 stroke's end; and <= 1 false swipe per 10 minutes of swipe-free video of an

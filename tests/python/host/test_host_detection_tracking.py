@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Tracking rules added for harder light, on hand-made blob tracks: a slow
 camera's dropouts, a pen setting off fast from a stop, a pen merging with a
 lamp at 15 fps, and a mirror image of the pen moving against it."""

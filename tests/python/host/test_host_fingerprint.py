@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The protocol fingerprint check of the host tools (swipenav_host.fingerprint):
 a robot that reports this host's DBC fingerprint is accepted, one built from a
 DBC with one signal changed is refused with a message naming both

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """MCAP recordings: the candump <-> MCAP converter (lossless, bad input is a
 one-line error) and gesture-daemon --record-session on python-can's virtual
 bus, every file read back with the `mcap` package's reader."""

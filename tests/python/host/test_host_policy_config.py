@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The w_o policy (steps, clamping, repeated swipes) and the TOML config."""
 
 from __future__ import annotations

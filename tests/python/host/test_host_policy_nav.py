@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The clearance-target policy of auto mode (steps, clamping, the DBC's
 resolution, adopting the robot's value), what a swipe steers, and the
 [policy] keys that configure it."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """robotctl commands on python-can's virtual bus, decoded with cantools from
 the repository's DBC and checked value by value."""
 

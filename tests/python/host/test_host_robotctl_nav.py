@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """robotctl for the navigation modes (docs/navigation.md) on python-can's
 virtual bus: start --mode robust/auto, `nav` (SetNavParams with only the given
 fields, validated before sending), `status` and `monitor` showing Status

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The swipe classifier on hand-made blob tracks: thresholds, debouncing,
 refractory time, stroke ends, distractors."""
 

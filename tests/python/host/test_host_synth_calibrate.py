@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The synthetic video generator (ground truth is where the pen really is)
 and the auto-calibration command."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Shared fixtures of the STM32F4 port's tests: build the two images (and the
 native twin of the QEMU scenario) once per session through make, so the tests
 check exactly what `make firmware` / `make firmware-qemu` produce, and boot

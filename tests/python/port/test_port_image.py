@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The linked STM32F4 images: vector table, no floating point, budgets,
 output files (make firmware / make firmware-qemu)."""
 from __future__ import annotations

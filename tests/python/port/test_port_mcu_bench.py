@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """make bench's rows of the STM32F4 port (mcu_bench.py): every tick budget
 and plan figure comes from the QEMU run, with its budget beside it, and the
 plan rate is what the ticks leave of a second divided by one plan."""

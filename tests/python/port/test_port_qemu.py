@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The QEMU boot test: the netduinoplus2 build of the image boots, runs the
 core on the built-in scenario and prints its result (run_qemu.py)."""
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Fixtures of the swipenav_sim tests.
 
 `sil_binary` builds the lockstep SIL through make (a no-op when it is up to

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """swipenav-bench-nav: scenes through `swipenav-sil --batch` give the same
 traces as one process per scene; a tiny run writes well-formed JSON that
 tools/bench_collect.py accepts, a figure, and a table; the scoring counts

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """swipenav-scenario run end to end: metrics.json from both engines, and bad
 input refused by the SIL comes back as exit 2 with the SIL's message."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """`make demo` (swipenav-demo-fig5): the paper's Figure 5 claims and those of
 the robust and auto modes (on the same square, and on a hard scene where the
 paper's method fails), checked on the SIL runs the demo writes with body

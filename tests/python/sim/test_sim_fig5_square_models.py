@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The two ways the Figure 5 square can sit in the robot's obstacle table
 (README, "Figure 5"): as a box, the nearest-point distance of eq. (9) makes
 the flat face push only along -x, so on the start line there is a local

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Golden tests of the command path through the SIL: rejected and foreign
 frames change nothing (bit-identical run) and are answered with
 CommandReject; the heartbeat watchdog; SIL and reference react alike."""

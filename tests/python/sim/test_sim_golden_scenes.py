@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Golden suite: the fixed-point firmware in the lockstep SIL against the
 float64 reference model, scene by scene, from the same compiled inputs.
 

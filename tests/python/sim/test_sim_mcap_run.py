@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """swipenav-scenario run --mcap: a SIL or reference run as an MCAP file, read
 back with the `mcap` reader and counted against the run's own files; and
 the candump <-> MCAP round trip on the logs the project generates."""

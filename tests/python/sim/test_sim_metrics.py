@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Run metrics and path comparison on hand-made traces with known answers."""
 
 from __future__ import annotations

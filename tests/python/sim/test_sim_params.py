@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The reference model reads the firmware's parameters from robot_config.h:
 the parser evaluates its constant forms like the C compiler, and a renamed or
 unreadable macro fails loudly, naming it."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The Figure 5 numbers the README prints (its `make demo` table and the
 percentage under it: the paper's two runs and the robust and auto modes on
 the same square, body clearance) are what the SIL gives today, to the digits

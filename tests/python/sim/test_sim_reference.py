@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The float reference model against first principles: eq. (3) integrated
 independently, the steady state of NOTES section 2, +grad P by finite
 differences, NOTES section 3's qualitative table, and the firmware's command

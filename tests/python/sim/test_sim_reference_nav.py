@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The reference model's navigation (docs/navigation.md) in closed loop and
 at its pieces: SetNavParams and its rejects, the bounded repulsion, the
 clearance floor under random swipes in paper, robust and auto, auto's w_o on

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The reference guide planner (docs/navigation.md section 3) on geometry
 whose answer is known: exact blocking against a brute-force rational check,
 the shortest way round a circle against the analytic octagon path, a wall's

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Scenario files: every kind of bad input gives 'FILE: key: problem, expected
 form'; the compiler's frames are the DBC encoding of what the file says, in
 the documented order; the CLI exits 2 without a traceback."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Scenario files and the navigation modes: follow_mode robust/auto, the
 [robot] table and nav timeline events compile to DBC-encoded SetNavParams
 frames in the documented place; bad values give 'FILE: key: problem'."""

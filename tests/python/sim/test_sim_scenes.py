@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """The navigation scene suite: deterministic per (seed, family, index), every
 family present and within the DBC's limits, labels from the shapely/networkx
 shortest path (checked against the analytic detour round one circle), and

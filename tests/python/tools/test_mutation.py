@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """tools/mutation/mutate.py reports what a weak test lets through: on a toy C
 file whose test misses a bound, every surviving mutant is listed with file,
 line and mutation and the run fails; the equivalent list explains survivors

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 MEMORY { CODE (rx) : ORIGIN = 0x00000000, LENGTH = 4M
          RAM (rw) : ORIGIN = 0x20000000, LENGTH = 4M }
 SECTIONS {

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * m4_cost.c - bare-metal Cortex-M4 workload (QEMU mps2-an386) for counting
  * the Thumb-2 instructions of one planner step: planner_direction with a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * board.h - pin-out and board constants of the one board this port targets:
  * ST's STM32F4DISCOVERY (MB997, STM32F407VGT6, 8 MHz HSE crystal), with

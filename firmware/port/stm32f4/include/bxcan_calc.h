@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * bxcan_calc.h - the pure arithmetic of the bxCAN driver (RM0090 chapter 32),
  * kept apart from the register accesses so that it is unit-tested natively:

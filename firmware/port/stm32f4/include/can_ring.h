@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * can_ring.h - single-producer single-consumer lock-free ring of CAN frames.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * fmt.h - a tiny printf-like formatter for the USART debug log. newlib-nano's
  * printf pulls in several KiB and its float support would drag soft-float

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * loopback_plant.h - the tiny wheel plant that closes the loop on the QEMU
  * boot test (QEMU models no motors and no encoder timers). Integer only, so

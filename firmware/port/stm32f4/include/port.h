@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * port.h - what main.c and startup.c share: the fatal handler (motors off,
  * fault LED, a log line, then the watchdog resets) and the stack high-water

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * port_barrier.h - the memory barrier of the lock-free rings. On the
  * Cortex-M4 (single core) an interrupt and the main loop share the rings: a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * port_hw.h - the chip drivers of the STM32F4 port (the only files that touch
  * registers besides startup.c). Each init returns 0 on success or a negative

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * port_logic.h - the small pure computations of the port, kept free of
  * register accesses so they are unit-tested natively (tests/c/port_stm32f4):

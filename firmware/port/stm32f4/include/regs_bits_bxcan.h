@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * regs_bits_bxcan.h - bit positions of the bxCAN registers (RM0090 32.9)
  * that the pure arithmetic in bxcan_calc.c needs. Only numbers, no

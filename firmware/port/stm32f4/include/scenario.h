@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * scenario.h - the built-in scenario of the QEMU build (and of its native
  * twin in tests/c/port_stm32f4): the core on the loop-back plant, driven only

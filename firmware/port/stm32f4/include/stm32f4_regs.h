@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * stm32f4_regs.h - the registers this port uses on an STM32F405/407, written
  * from ST's reference manual RM0090 (rev. 19) and the Cortex-M4 generic user

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* bxcan_calc.c - pure arithmetic of the bxCAN driver, see bxcan_calc.h. */
 #include "bxcan_calc.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* can_ring.c - SPSC lock-free frame ring, see can_ring.h. Pure logic: no
  * register access, unit-tested natively (tests/c/port_stm32f4). */
 #include "can_ring.h"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* fmt.c - tiny integer-only formatter, see fmt.h. */
 #include "fmt.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * hw_bxcan.c - bxCAN1 driver (RM0090 chapter 32).
  *

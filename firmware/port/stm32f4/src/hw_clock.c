@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * hw_clock.c - clock tree HSE 8 MHz -> PLL -> 168 MHz (RM0090 6.3.2, 7.3),
  * with a bounded wait on every ready flag. If the crystal does not start, the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * hw_io.c - GPIO helpers and the USART2 debug log (RM0090 8, 30).
  */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * hw_misc.c - independent watchdog (RM0090 21), reset cause (7.3.21),
  * SysTick 1 kHz time base (Cortex-M4 generic user guide 4.4) and the DWT

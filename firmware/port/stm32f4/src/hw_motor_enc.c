@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * hw_motor_enc.c - H-bridge PWM on TIM1 CH1/CH2 plus direction pins, and the
  * two wheel encoders on TIM3 and TIM8 in quadrature encoder mode

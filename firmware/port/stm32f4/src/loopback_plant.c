@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* loopback_plant.c - see loopback_plant.h. */
 #include "loopback_plant.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * main.c - the STM32F4 port's main loop: owns the hardware and the timing,
  * calls the portable core (robot.h) once per millisecond.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* port_logic.c - pure computations of the port, see port_logic.h. */
 #include "port_logic.h"
 

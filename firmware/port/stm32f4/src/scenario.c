@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * scenario.c - built-in scenario of the QEMU boot test, see scenario.h.
  * Pure C over the core's public API (robot.h, planner.h) and the generated

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /*
  * startup.c - vector table and reset handler of the STM32F405/407
  * (RM0090 table 61: 16 core exceptions + 82 interrupts).

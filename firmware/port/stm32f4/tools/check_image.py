@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Check linked STM32F4 images: the vector table (initial stack pointer in
 SRAM and 8-byte aligned, every handler a Thumb address inside flash that is
 a function of the image, reserved slots zero, all 82 interrupt slots set),

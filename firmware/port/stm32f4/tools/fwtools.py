@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Helpers shared by the STM32F4 port's build tools: read a linked ELF with
 the binutils of the arm-none-eabi toolchain (no Python dependency beyond the
 standard library), so the checks run wherever the image builds.

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """make bench step of the STM32F4 port: writes build/bench/mcu.part.json.
 
 Each row: name, value, unit and, where the issue sets one, budget.

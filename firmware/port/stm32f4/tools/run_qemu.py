@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Boot the QEMU variant of the firmware on qemu-system-arm's netduinoplus2
 machine (an STM32F405) and check what it prints on its USART2.
 

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """Worst-case stack of the STM32F4 image from GCC's -fstack-usage data.
 
 Each object was compiled with -fstack-usage -fcallgraph-info=su, so next to

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 // swipenav operator console: state over a WebSocket (/ws), camera pictures
 // on request (one at a time: the next is asked for once the last is shown).
 "use strict";
