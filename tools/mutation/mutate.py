@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
 """mutate.py - mutation testing of the firmware's safety checks (issue 11).
 
 In the manner of commaai/panda's tests/safety/mutation.sh: every check in the
@@ -678,16 +679,44 @@ def _work_dir(build_dir: Path, target: Target, root: Path) -> Path:
     return build_dir / f"{target.name}-{tag}"
 
 
+def snapshot(root: Path, build: Build, target: Target, dest: Path) -> Path:
+    """Copy every input of the target (sources, headers, tests) to dest, so
+    that edits to the working tree during the run cannot mix two versions."""
+    shutil.rmtree(dest, ignore_errors=True)
+    dest.mkdir(parents=True)
+    files: set[Path] = {root / target.file, *(root / t for t in target.tests)}
+    for pattern in (*build.sources, *build.test_support):
+        files.update(Path(h) for h in glob.glob(str(root / pattern)))
+    for f in sorted(files):
+        if not f.is_file():
+            continue  # reported with its config name later
+        out = dest / f.relative_to(root)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(f, out)
+    for d in build.include:
+        if (root / d).is_dir():
+            shutil.copytree(root / d, dest / d, dirs_exist_ok=True)
+        # quoted includes next to a source (firmware/core/src/*.h)
+    for f in sorted(files):
+        for h in f.parent.glob("*.h"):
+            out = dest / h.relative_to(root)
+            if not out.exists():
+                out.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(h, out)
+    return dest
+
+
 def run_target(root: Path, build: Build, target: Target, entries: list[Equivalent], build_dir: Path,
                jobs: int, keep: bool, only: set[int] | None) -> int:
-    mutants, data = find_mutants(root, build, target)
+    work = _work_dir(build_dir, target, root)
+    tree = snapshot(root, build, target, work / "tree")
+    mutants, data = find_mutants(tree, build, target)
     mine = [e for e in entries if e.file == target.file]
     matched = match_equivalents(mutants, mine)
     chosen = [m for m in mutants if only is None or m.ident in only]
-    work = _work_dir(build_dir, target, root)
     shutil.rmtree(work / "mutants", ignore_errors=True)
     t0 = time.monotonic()
-    runner = Runner(root, build, target, work, jobs)
+    runner = Runner(tree, build, target, work, jobs)
     runner.prepare()
     with concurrent.futures.ThreadPoolExecutor(jobs) as pool:
         list(pool.map(lambda m: runner.run_mutant(m, data, keep), chosen))
