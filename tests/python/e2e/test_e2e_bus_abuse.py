@@ -59,7 +59,7 @@ def malformed() -> list[tuple[str, bytes, str, int]]:
         ("ObstacleRemove", b"\x00\x00", "bad_length", 255),
         ("Command", _loose("Command", command=7, follow_mode=0), "unknown_command", 0),
         ("Command", _loose("Command", command=0, follow_mode=0), "unknown_command", 0),
-        ("Command", _loose("Command", command=1, follow_mode=3), "out_of_range", 1),
+        ("Command", _loose("Command", command=1, follow_mode=5), "out_of_range", 1),
         ("Heartbeat", b"", "bad_length", 255),
         ("Heartbeat", b"\x01" * 8, "bad_length", 255),
     ]

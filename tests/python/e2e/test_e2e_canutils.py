@@ -99,6 +99,12 @@ def session(tmp_path_factory: pytest.TempPathFactory) -> Any:
         wait_alive(rec, NODE)
         sent = [
             cansend_arg(NODE, "SetWeights", w_o=2.0, w_g=40.0, set_w_o=1, set_w_g=0),
+            # the paper's point robot between the two obstacles: the smallest
+            # body and no clearance floor, else the 0.2 m default body would
+            # wait at the floor for ever (practical mode has no escape)
+            cansend_arg(NODE, "SetNavParams", body_radius=0.05, clearance_margin=0.0, clearance_target=0.0,
+                        w_o_min=0.0, w_o_max=0.0, set_body_radius=1, set_clearance_margin=1,
+                        set_clearance_target=0, set_w_o_bounds=0),
             cansend_arg(NODE, "SetGoal", goal_x=GOAL[0], goal_y=GOAL[1]),
             cansend_arg(NODE, "ObstacleSet", index=0, shape=0, x=0.8, y=0.35, half_x=0.1, half_y=0.0),
             cansend_arg(NODE, "ObstacleSet", index=3, shape=1, x=1.3, y=-0.35, half_x=0.1, half_y=0.2),

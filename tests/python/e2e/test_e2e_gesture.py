@@ -41,6 +41,12 @@ SPEED = 4.0  # sim s per wall s; the daemon heartbeats at 20 Hz: 200 ms of robot
 DAEMON_CONFIG = "[can]\nheartbeat_hz = 20.0\n"
 GOAL = (2.5, 0.0)
 SQUARE = dict(index=0, shape=1, x=1.2, y=0.05, half_x=0.15, half_y=0.15)
+# The paper's point robot on this short course: the smallest body and no
+# clearance floor (SetNavParams), else a swipe that lowers w_o drives the
+# 0.2 m body of the firmware's default onto the floor beside the square,
+# where paper mode, which has no escape, would wait for ever.
+POINT_ROBOT = dict(body_radius=0.05, clearance_margin=0.0, clearance_target=0.0, w_o_min=0.0, w_o_max=0.0,
+                     set_body_radius=1, set_clearance_margin=1, set_clearance_target=0, set_w_o_bounds=0)
 SWIPES = ["left"] * 4
 
 
@@ -80,6 +86,7 @@ def gesture_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
         def bring_up(n: int) -> Sil:
             r = factory.start(n, speed=SPEED)
             wait_alive(rec, n)
+            rec.send(n, "SetNavParams", **POINT_ROBOT)
             rec.send(n, "SetGoal", goal_x=GOAL[0], goal_y=GOAL[1])
             rec.send(n, "ObstacleSet", **SQUARE)
             rec.wait_for(f"node {n} reporting its obstacle",

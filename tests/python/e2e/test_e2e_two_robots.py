@@ -47,7 +47,9 @@ def test_e2e_two_robots_on_one_bus_obey_only_their_own_frames(sils: SilFactory, 
     assert math.hypot(ta[-1]["x_true_m"] - 0.8, ta[-1]["y_true_m"] + 0.3) < 0.03
     assert max(abs(r["x_true_m"]) + abs(r["y_true_m"]) for r in tb) == 0.0, "robot B moved"
     # Neither saw a frame of the other (kernel filter) nor rejected anything.
-    assert sa["rx_frames"] == 3 and sb["rx_frames"] == 2, (sa, sb)
+    # A: SetWeights, SetGoal, and robotctl's Command info (its protocol
+    # check) and Command start.
+    assert sa["rx_frames"] == 4 and sb["rx_frames"] == 2, (sa, sb)
     assert not rec.frames(A, "CommandReject") and not rec.frames(B, "CommandReject")
     for st in (sa, sb):
         assert_firmware_kept_time(st)
