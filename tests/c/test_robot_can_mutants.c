@@ -259,33 +259,44 @@ static void test_set_nav_params_unselected_out_of_range_values_are_not_checked(v
 }
 
 /* kills: `m.set_body_radius == 0u` / `m.set_clearance_target == 0u` dropped
- * from the nothing-selected test, and the body radius not applied. */
+ * from the nothing-selected test, the body radius not applied, and the
+ * replan test's terms dropped or negated: a new body radius, margin or
+ * target replans (the plan's inflation changed), new w_o bounds alone do
+ * not (docs/navigation.md section 4). */
 static void test_set_nav_params_one_field_alone_is_applied_and_nothing_else(void **state)
 {
     (void)state;
     const nav_params_t def = robot.nav_params;
+    robot.nav.request = false;
     snapshot_before();
     send_nav(350, 0, 0, 0, 0, NAV_BODY);
     assert_accepted();
+    assert_true(robot.nav.request);
     assert_int_equal(robot.nav_params.body_radius_m, ROBOT_FX_RATIO(350, 1000));
     assert_int_equal(robot.nav_params.margin_m, def.margin_m);
     assert_int_equal(robot.nav_params.target_m, def.target_m);
     assert_int_equal(robot.nav_params.w_o_min, def.w_o_min);
     assert_int_equal(robot.nav_params.w_o_max, def.w_o_max);
+    robot.nav.request = false;
     snapshot_before();
     send_nav(0, 0, 300, 0, 0, NAV_TARGET);
     assert_accepted();
+    assert_true(robot.nav.request);
     assert_int_equal(robot.nav_params.target_m, ROBOT_FX_RATIO(300, 1000));
     assert_int_equal(robot.nav_params.body_radius_m, ROBOT_FX_RATIO(350, 1000));
     assert_int_equal(robot.nav_params.margin_m, def.margin_m);
+    robot.nav.request = false;
     snapshot_before();
     send_nav(0, 120, 0, 0, 0, NAV_MARGIN);
     assert_accepted();
+    assert_true(robot.nav.request);
     assert_int_equal(robot.nav_params.margin_m, ROBOT_FX_RATIO(120, 1000));
     assert_int_equal(robot.nav_params.target_m, ROBOT_FX_RATIO(300, 1000));
+    robot.nav.request = false;
     snapshot_before();
     send_nav(0, 0, 0, 4, 600, NAV_BOUNDS);
     assert_accepted();
+    assert_false(robot.nav.request);
     assert_int_equal(robot.nav_params.w_o_min, ROBOT_FX_RATIO(2, 10));
     assert_int_equal(robot.nav_params.w_o_max, ROBOT_FX_RATIO(30, 1));
     assert_int_equal(robot.nav_params.body_radius_m, ROBOT_FX_RATIO(350, 1000));

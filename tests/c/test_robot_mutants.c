@@ -276,6 +276,21 @@ static void test_unreachable_holds_the_wheels_and_stop_leaves_it(void **state)
     assert_int_equal(robot.state, ROBOT_STATE_STOPPED);
 }
 
+/* kills: robot_do_start's goal-in-obstacle test deleted: in robust mode a
+ * goal the body cannot stand at is unreachable at Start, before any plan
+ * (docs/navigation.md section 2) */
+static void test_robust_start_with_the_goal_in_an_obstacle_is_unreachable_at_once(void **state)
+{
+    (void)state;
+    send_obstacle(0, 3000, 0, 300);
+    send_goal(3000, 100);
+    send_command(1, 3);
+    assert_int_equal(robot.state, ROBOT_STATE_UNREACHABLE);
+    assert_int_equal(robot.nav.reason, NAV_REASON_GOAL_IN_OBSTACLE);
+    assert_int_equal(robot.wheel_ref_r_radps, 0);
+    assert_int_equal(robot.wheel_ref_l_radps, 0);
+}
+
 /* kills: robot_do_stop's `!= ROBOT_STATE_FAULT` moved by one: Stop in FAULT
  * keeps FAULT */
 static void test_stop_in_fault_keeps_fault(void **state)
@@ -432,6 +447,7 @@ int main(void)
         T(test_idle_and_fault_coast_when_the_wheels_are_turned),
         T(test_goal_reached_holds_the_wheels),
         T(test_unreachable_holds_the_wheels_and_stop_leaves_it),
+        T(test_robust_start_with_the_goal_in_an_obstacle_is_unreachable_at_once),
         T(test_stop_in_fault_keeps_fault),
         T(test_start_after_goal_reached_runs_to_the_new_goal),
         T(test_robust_restart_replans_before_moving),
