@@ -783,6 +783,40 @@ static void test_set_nav_params_sets_only_selected_fields_and_replans(void **sta
     assert_true(robot.nav.request);
 }
 
+static void send_nav(uint16_t body, uint16_t margin, uint16_t target, uint16_t wmin, uint16_t wmax,
+                     uint8_t set_body, uint8_t set_margin, uint8_t set_target, uint8_t set_bounds)
+{
+    struct swipenav_can_set_nav_params_t m = { body, margin, target, wmin, wmax,
+                                               set_body, set_margin, set_target, set_bounds };
+    uint8_t b[8] = { 0 };
+    assert_int_equal(swipenav_can_set_nav_params_pack(b, &m, sizeof b), SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH);
+    send_nav_raw(b);
+}
+
+/* docs/navigation.md section 4: a new body radius, margin or target changes
+ * the plan's inflation and replans; new w_o bounds alone do not */
+static void test_set_nav_params_replans_only_for_the_inflation(void **state)
+{
+    (void)state;
+    robot.nav.request = false;
+    th.n_sent = 0;
+    send_nav(200, 50, 100, 4, 80, 0, 0, 0, 1); /* bounds 0.2 .. 4.0 only */
+    assert_int_equal(th.n_sent, 0);
+    assert_int_equal(robot.nav_params.w_o_min, ROBOT_FX_RATIO(4, 20));
+    assert_int_equal(robot.nav_params.w_o_max, ROBOT_FX_RATIO(80, 20));
+    assert_false(robot.nav.request);
+    const uint8_t sel[3][3] = { { 1, 0, 0 }, { 0, 1, 0 }, { 0, 0, 1 } };
+    for (int i = 0; i < 3; i++) {
+        robot.nav.request = false;
+        send_nav(250, 40, 120, 4, 80, sel[i][0], sel[i][1], sel[i][2], 0);
+        assert_int_equal(th.n_sent, 0);
+        assert_true(robot.nav.request);
+    }
+    assert_int_equal(robot.nav_params.body_radius_m, ROBOT_FX_RATIO(250, 1000));
+    assert_int_equal(robot.nav_params.margin_m, ROBOT_FX_RATIO(40, 1000));
+    assert_int_equal(robot.nav_params.target_m, ROBOT_FX_RATIO(120, 1000));
+}
+
 static void test_start_robust_and_auto_modes_report_them_in_status(void **state)
 {
     (void)state;
@@ -983,6 +1017,7 @@ int main(void)
         T(test_null_robot_or_frame_is_an_assertion_not_bus_noise),
         T(test_set_nav_params_rejects_change_nothing),
         T(test_set_nav_params_sets_only_selected_fields_and_replans),
+        T(test_set_nav_params_replans_only_for_the_inflation),
         T(test_start_robust_and_auto_modes_report_them_in_status),
         T(test_start_without_goal_is_not_allowed_in_state),
         T(test_start_stop_and_follow_modes),
