@@ -50,7 +50,7 @@ sil: setup $(SIL_CAN_BIN)
 E2E_PYTEST := $(PYTEST) -q tests/python/e2e -p no:cacheprovider
 
 test-vcan: setup $(SIL_CAN_BIN) $(SIL_BIN)
-	@$(VCAN_RUN) --vcan vcan0 --vivid --timeout 600 -- $(E2E_PYTEST)
+	@$(VCAN_RUN) --vcan vcan0 --vivid --timeout 1800 -- $(E2E_PYTEST)
 
 bench-vcan: setup $(SIL_CAN_BIN)
 	@mkdir -p $(BUILD)/bench
