@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 """Synthetic light-pen videos with ground-truth swipes, for tests and benches.
 
 A clip is a background (gradient and furniture, optionally defocused), sensor
