@@ -145,6 +145,7 @@ class SwipeClassifier:
             narrow = gate
             if tr.hits < 3 or len(tr.history) == 2:
                 # new, or just set off from a stop: its speed is not known yet
+                # (not a still track back after a dropout: blinking LEDs)
                 gate += cfg.gate_young * W
             for ci, c in enumerate(candidates):
                 d = math.hypot(c.x - px, c.y - py)
