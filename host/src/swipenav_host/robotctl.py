@@ -420,6 +420,9 @@ class Session:
                     return 1
                 except (can.CanError, OSError) as exc:
                     raise BusFailure(f"CAN {describe_bus(self.kw)}: {exc}") from None
+                # telemetry that came in meanwhile is not the reply to what follows
+                while bus.recv(timeout=0) is not None:
+                    pass
             for f in frames:
                 self.send(bus, f)
                 d = protocol.decode(f, decode_choices=True)

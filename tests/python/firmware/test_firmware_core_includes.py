@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: MIT
 """The portable core includes no MCU header: every #include in
 firmware/core/{src,include} is either one of its own headers (or the generated
-codec's swipenav_can.h) or one of <stdint.h>, <stdbool.h>, <stddef.h>,
+codec's swipenav_can.h and protocol fingerprint swipenav_dbc_hash.h) or one of <stdint.h>, <stdbool.h>, <stddef.h>,
 <string.h>, <limits.h>; and the compiler's dependency list of every core
 source (gcc -MM, project headers) stays inside firmware/core and
 firmware/protocol."""
@@ -24,7 +24,7 @@ INCLUDE_RE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]', re.MULTILINE)
 
 def _own_headers() -> set[str]:
     return {p.name for p in (CORE / "include").glob("*.h")} | {p.name for p in (CORE / "src").glob("*.h")} | {
-        "swipenav_can.h"}
+        "swipenav_can.h", "swipenav_dbc_hash.h"}
 
 
 def check_includes(text: str, own: set[str]) -> list[str]:

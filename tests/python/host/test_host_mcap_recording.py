@@ -270,7 +270,7 @@ def test_record_session_on_the_virtual_bus_holds_every_frame_swipe_and_detection
     raw = [json.loads(d) for _, d in msgs["/can/frames"]]
     assert table["/can/frames"][3] == len(raw)
     tx = [f for f in raw if f["direction"] == "tx"]
-    got = [m for _, m in robot.received if m.arbitration_id in (0x001, 0x006)]
+    got = [m for _, m in robot.received if m.arbitration_id in (0x001, 0x005, 0x006)]  # + Command info
     assert [(f["id"], bytes(f["data"])) for f in tx] == [(m.arbitration_id, bytes(m.data)) for m in got]
     w_sent = [round(dbc.decode_message(1, bytes(f["data"]))["w_o"], 3) for f in tx if f["id"] == 0x001]
     assert w_sent == [1.0, 1.2, 1.4, 1.2, 1.0, 0.8]

@@ -22,9 +22,11 @@ def test_port_bench_rows_carry_every_mode_and_the_budgets(qemu_run):
         assert by[f"thumb2_instructions_per_sense_tick_32_near_{mode}"]["budget"] == 8400
         assert by[f"thumb2_instructions_per_velocity_tick_32_near_{mode}"]["budget"] == 1700
         assert by[f"thumb2_instructions_per_navstatus_tick_32_near_{mode}"]["budget"] == 1700
-        split = [by[f"thumb2_instructions_per_planner_tick_32_near_{mode}_with{s}_info"] for s in ("", "out")]
-        assert all(r["budget"] == 8400 for r in split)
-        assert max(r["value"] for r in split) == by[f"thumb2_instructions_per_planner_tick_32_near_{mode}"]["value"]
+        # Command info comes just before a planner tick; FirmwareInfo waits for the next tick
+        plain = by[f"thumb2_instructions_per_planner_tick_32_near_{mode}_without_info"]
+        assert plain["budget"] == 8400
+        assert plain["value"] == by[f"thumb2_instructions_per_planner_tick_32_near_{mode}"]["value"]
+        assert f"thumb2_instructions_per_planner_tick_32_near_{mode}_with_info" not in by
         for kind in ("planner", "sense", "velocity"):
             assert (by[f"thumb2_instructions_per_{kind}_tick_32_near_{mode}_mean"]["value"]
                     <= by[f"thumb2_instructions_per_{kind}_tick_32_near_{mode}"]["value"])
