@@ -385,7 +385,7 @@ def to_toml(cfg: DaemonConfig) -> str:
             elif isinstance(v, str):
                 text = '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
             elif isinstance(v, float):
-                text = repr(round(v, 6))
+                text = repr(v)  # shortest text that reads back to the same float
             else:
                 text = str(v)
             lines.append(f"{f.name} = {text}")

@@ -3,8 +3,8 @@
 every TOML text — each section's keys with values of the right type near
 their defaults, of the wrong type, out of range, unknown sections and keys,
 broken TOML — is either loaded or refused with a one-line ConfigError;
-nothing else escapes. (That what --print-config writes reads back to the
-same configuration does not hold yet: a strict xfail below.) A sample goes through `gesture-daemon --config FILE
+nothing else escapes, and what --print-config writes reads back to the
+same configuration. A sample goes through `gesture-daemon --config FILE
 --print-config`: exit 0 or 2, one line, never a traceback.
 
 Deterministic (derandomize=True, a fixed number of examples, no example
@@ -113,8 +113,6 @@ def test_every_config_text_is_loaded_or_refused_with_a_config_error(text: str) -
         assert isinstance(cfg, config.DaemonConfig)
 
 
-@pytest.mark.xfail(strict=True, reason="config.to_toml() rounds floats to 6 decimals: --print-config of an "
-                                       "accepted swipe.min_displacement = 4e-7 prints 0.0, which is refused")
 @fixed(300, phases=[Phase.generate])  # the first counterexample is enough: no shrinking
 @given(text=config_texts())
 def test_print_config_reads_back_to_the_same_configuration(text: str) -> None:
