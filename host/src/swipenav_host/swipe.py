@@ -9,7 +9,11 @@ predicted position p + v dt is nearest, within a gate of
 gate_base + gate_speed |v| dt (+ gate_young for a track seen fewer than 3
 times) frame widths; the pen is the track that moves like a swipe, lamps never
 do. A blob far from every prediction starts a new track, so a pen switched
-off and on somewhere else never makes a jump that looks like a swipe.
+off and on somewhere else never makes a jump that looks like a swipe. A new
+track that moves, and whose motion run back over the gap leads to where a
+track was last seen within max_gap, continues that track's stroke (a pen
+that set off while hidden by the hand or merged with a lamp); a still blob
+(a blinking LED, the next lamp) continues nothing.
 
 A swipe (right: +x in the image, left: -x) is emitted as soon as a track's
 last max_duration seconds contain a stretch that is
@@ -36,6 +40,10 @@ from .detection import Candidate
 
 RIGHT = "right"
 LEFT = "left"
+#: a new track continues one lost within max_gap when its motion run back
+#: over the gap misses that track's last position by at most one frame's
+#: gate_base plus this share of the distance run back (acceleration)
+PARENT_GATE = 0.35
 
 
 @dataclass(frozen=True)
@@ -66,6 +74,10 @@ class Track:
     area: float = 0.0
     svx: float = 0.0  # velocity smoothed over 1/30 s (pixels/s)
     svy: float = 0.0
+    # tracks this one may continue (set at birth): (track, its detections
+    # before this one's first, seen in that frame too), for a pen seen again
+    # after a dropout
+    parents: list[tuple["Track", list[tuple[int, float, float, float]], bool]] = field(default_factory=list)
 
     @property
     def x(self) -> float:
@@ -94,6 +106,7 @@ class SwipeClassifier:
         self.ended_tracks = 0
         self._last_t: float | None = None
         self.frame_period = 0.0  # seconds, smoothed over the frames seen
+        self._absorbed: list[Track] = []  # lost tracks a new one continues
 
     # ------------------------------------------------------------------
     def reset(self) -> None:
@@ -198,6 +211,11 @@ class SwipeClassifier:
             used_t.add(ti)
             self._observe(tr, frame, t, candidates[ci])
             updated.append(tr)
+        for o in self._absorbed:
+            if o in self.tracks:
+                self.tracks.remove(o)
+                self.ended_tracks += 1
+        self._absorbed.clear()
         for ci, c in enumerate(candidates):
             if ci in used_c:
                 continue
@@ -213,6 +231,10 @@ class SwipeClassifier:
             self._next_id += 1
             tr.history.append((frame, t, c.x, c.y))
             tr.last_t, tr.last_frame, tr.hits, tr.area = t, frame, 1, c.area
+            # every track seen within max_gap may be where this blob came
+            # from (judged at the second detection, once its velocity is known)
+            tr.parents = [(o, [h for h in o.history if h[1] < t], o.last_frame == frame) for o in self.tracks
+                          if t - o.last_t <= max_gap + 1e-9]
             self.tracks.append(tr)
 
         events: list[SwipeEvent] = []
@@ -253,6 +275,8 @@ class SwipeClassifier:
         tr.history.append((frame, t, c.x, c.y))
         tr.last_t, tr.last_frame = t, frame
         tr.hits += 1
+        if tr.hits == 2 and tr.parents:
+            self._continue_parent(tr)
         # smoothed: a blob shared in a merge must not make two tracks equal
         tr.area = 0.7 * tr.area + 0.3 * c.area
         speed = math.hypot(tr.svx, tr.svy) / self.width
@@ -267,6 +291,52 @@ class SwipeClassifier:
         # drop history older than max_duration
         while len(tr.history) > 1 and t - tr.history[0][1] > cfg.max_duration:
             tr.history.popleft()
+
+    def _continue_parent(self, tr: Track) -> None:
+        """A new track at its second detection: if its motion, run back over
+        the gap, leads to where another track was last seen (within max_gap),
+        it is that object seen again (a pen that set off while hidden by the
+        hand for a frame or more, or split off a lamp it was merged with):
+        its stroke starts with that track's detections. Still blobs (a blinking LED, the next lamp)
+        carry no motion back to anywhere and never continue another track."""
+        cfg = self.cfg
+        W = self.width
+        parents, tr.parents = tr.parents, []
+        (f1, t1, x1, y1), (_, t2, x2, y2) = tr.history[0], tr.history[1]
+        vx, vy = (x2 - x1) / (t2 - t1), (y2 - y1) / (t2 - t1)
+        v = math.hypot(vx, vy)
+        if v < cfg.min_speed * W:
+            return
+        slack = cfg.gate_base * W * max(1.0, self.frame_period * 30.0)
+        best = None
+        for o, hist, live in parents:
+            if not hist:
+                continue
+            fl, tl, xl, yl = hist[-1]
+            if not live and f1 - fl < 2:
+                # gone in the very frame this one appeared, no frame missed:
+                # a jump no hand makes, not a pen seen again
+                continue
+            gap = t1 - tl
+            # the hidden stretch: no faster than the pen is seen moving now
+            # (it accelerates from a standstill), and within the dropout a
+            # track survives
+            if gap <= 0 or math.hypot(x1 - xl, y1 - yl) > 1.25 * v * gap + slack:
+                continue
+            # its motion run back over the gap, within one frame's slack plus
+            # a share of the distance for the acceleration
+            d = math.hypot(x1 - vx * gap - xl, y1 - vy * gap - yl)
+            gate = slack + PARENT_GATE * v * gap
+            if d <= gate and (best is None or d / gate < best[0]):
+                best = (d / gate, o, hist)
+        if best is None:
+            return
+        _, o, hist = best
+        if o.latched and o.latched * vx > 0:
+            tr.latched = o.latched  # its swipe was emitted already
+        tr.history.extendleft(reversed(hist[-(tr.history.maxlen - 2):]))
+        if o.last_t < t1:
+            self._absorbed.append(o)  # not seen since: it is this track now
 
     def _mirror_of(self, tr: Track, dx: float, t: float, updated: list[Track]) -> Track | None:
         """Another track seen in this frame making the opposite stroke at the
