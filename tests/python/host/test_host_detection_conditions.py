@@ -26,11 +26,8 @@ from swipenav_host.detection import PenDetector
 
 MIN_SWIPES = 50
 CLIP_SECONDS = 10.0
-#: measured below the 0.98 target on these held-out seeds (0.96, 2 of 50
-#: missed; on the tuning seeds such misses were a pen hidden as it set off
-#: from a standstill, seen again beyond a still track's gate); held to what
-#: is measured, so a regression still fails
-BELOW_TARGET = {"occlusion": 0.96}
+#: conditions measured below the 0.98 target, held to what is measured (none)
+BELOW_TARGET: dict[str, float] = {}
 
 
 @pytest.mark.parametrize("condition", synth.CONDITIONS)
