@@ -49,6 +49,18 @@ typedef struct robot_hal {
      * 2^32; the core only uses differences between consecutive reads.
      * Positive = wheel turning forward. */
     void (*encoder_read)(void *ctx, uint32_t *count_right, uint32_t *count_left);
+
+    /* Persistent store of the freshness reservation of the command
+     * authentication (docs/security.md): the port's flash or backup SRAM, the
+     * SIL's --freshness-file. Both may be NULL (no store: the reservation is
+     * 0 at every boot, so an old recording replays after a reset; tests and
+     * open robots only).
+     * load: false when nothing valid is stored (the core then takes 0).
+     * store: false when the value could not be persisted; must not return
+     * before the value would survive a reset. Called from the main loop at
+     * most once per 1024 accepted commands. */
+    bool (*freshness_load)(void *ctx, uint32_t *reservation);
+    bool (*freshness_store)(void *ctx, uint32_t reservation);
 } robot_hal_t;
 
 #endif

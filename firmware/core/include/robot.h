@@ -41,7 +41,12 @@ typedef enum {
     REJECT_BAD_INDEX = 3,
     REJECT_UNKNOWN_COMMAND = 4,
     REJECT_NOT_ALLOWED_IN_STATE = 5,
-    REJECT_NOTHING_SELECTED = 6
+    REJECT_NOTHING_SELECTED = 6,
+    REJECT_AUTH_MISSING = 7,
+    REJECT_AUTH_BAD_MAC = 8,
+    REJECT_AUTH_REPLAYED = 9,
+    REJECT_AUTH_STALE = 10,
+    REJECT_AUTH_STORE_FAILED = 11
 } reject_reason_t;
 
 /* Every firmware parameter, with its unit. robot_config_default() fills the
@@ -117,6 +122,14 @@ typedef struct robot robot_t;
 
 /* Returns 0, or -1 when cfg is invalid (node id, zero geometry, ...). */
 int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal);
+
+/* Provision the robot's 128-bit command key (docs/security.md). From then on
+ * every state-changing command needs its Authenticator frame, and the
+ * freshness reservation is read once through hal->freshness_load. Call after
+ * robot_init and before the first frame; a port that has no key does not call
+ * it and the robot runs open (Status.auth_open = 1). The core keeps only the
+ * expanded key; the caller may wipe its copy. */
+void robot_provision_key(robot_t *robot, const uint8_t key[16]);
 
 /* 1 kHz control tick. */
 void robot_tick(robot_t *robot);
