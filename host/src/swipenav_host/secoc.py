@@ -80,23 +80,30 @@ def parse_key_hex(text: str) -> bytes:
     return bytes.fromhex(text)
 
 
+def _shown(path: Path) -> str:
+    """path for a one-line message (quoted when it holds control characters)."""
+    text = str(path)
+    return text if text.isprintable() else repr(text)
+
+
 def load_key_file(path: Path) -> bytes:
     """The key in path: 32 hex digits and an optional newline, in a regular
     file that gives no permission to group or others."""
-    p = Path(path)
+    p = _shown(Path(path))
+    path = Path(path)
     try:
-        st = os.stat(p)
+        st = os.stat(path)
     except FileNotFoundError:
         raise KeyFileError(f"key file {p}: no such file (write one with `robotctl keygen -o {p}`)") from None
-    except OSError as exc:
-        raise KeyFileError(f"key file {p}: cannot read: {exc.strerror or exc}") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        raise KeyFileError(f"key file {p}: cannot read: {getattr(exc, 'strerror', None) or exc}") from None
     if not stat.S_ISREG(st.st_mode):
         raise KeyFileError(f"key file {p}: not a regular file (expected a file written by `robotctl keygen -o FILE`)")
     if st.st_mode & 0o077:
         raise KeyFileError(f"key file {p}: mode {stat.S_IMODE(st.st_mode):04o} lets group or others at the key; "
                            f"run `chmod 600 {p}`")
     try:
-        raw = p.read_bytes()
+        raw = path.read_bytes()
     except OSError as exc:
         raise KeyFileError(f"key file {p}: cannot read: {exc.strerror or exc}") from None
     try:
@@ -112,15 +119,15 @@ def load_key_file(path: Path) -> bytes:
 def write_new_key_file(path: Path) -> None:
     """Write a new random key (secrets) to path, created with mode 0600;
     an existing file is never overwritten."""
-    p = Path(path)
+    p = _shown(Path(path))
     key = secrets.token_bytes(KEY_BYTES)
     try:
-        fd = os.open(p, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     except FileExistsError:
         raise KeyFileError(f"key file {p}: exists; refusing to overwrite a key (remove it first, or "
                            "choose another name)") from None
-    except OSError as exc:
-        raise KeyFileError(f"key file {p}: cannot create: {exc.strerror or exc}") from None
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the path
+        raise KeyFileError(f"key file {p}: cannot create: {getattr(exc, 'strerror', None) or exc}") from None
     with os.fdopen(fd, "w", encoding="ascii") as f:
         f.write(key.hex() + "\n")
 
@@ -296,3 +303,20 @@ class CommandSigner:
                                 "is --key the robot's key?")
         raise AuthSyncError(f"node {self.node_id}: no AuthSync within {timeout:g} s (robot off, another node "
                             "id, or a firmware without command authentication)")
+
+
+class SigningBus:
+    """A view of a python-can bus whose send() follows every authenticated
+    command of the signer's node with its Authenticator (for code that sends
+    through a bus it is handed, such as fingerprint.request)."""
+
+    def __init__(self, bus: can.BusABC, signer: CommandSigner) -> None:
+        self.bus = bus
+        self.signer = signer
+
+    def send(self, msg: can.Message, timeout: Optional[float] = None) -> None:
+        for frame in self.signer.frames(msg):
+            self.bus.send(frame, timeout=timeout)
+
+    def recv(self, timeout: Optional[float] = None) -> Optional[can.Message]:
+        return self.bus.recv(timeout=timeout)
