@@ -123,7 +123,8 @@ class FakeRobot:
             "watchdog_armed": int(self.armed), "w_o": self.w_o, "obstacle_count": 0,
             "unreachable_reason": self.unreachable_reason, "fault_heartbeat_lost": int(self.heartbeat_lost),
             "fault_can_error": 0, "fault_can_bus_off": 0, "fault_rx_overflow": 0, "fault_drive_saturated": 0,
-            "fault_stalled": 0, "fault_watchdog_reset": 0, "reject_count": self.rejects & 0xFF, "w_g": self.w_g})
+            "fault_stalled": 0, "fault_watchdog_reset": 0, "auth_open": 1, "reject_count": self.rejects & 0xFF,
+            "w_g": self.w_g})
         self.bus.send(can.Message(arbitration_id=self._id("Status"), data=data, is_extended_id=False))
 
     def _nav_status(self) -> None:
