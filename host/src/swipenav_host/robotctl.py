@@ -6,6 +6,9 @@ and checked against the DBC's [min|max] ranges before it is sent. After a
 command, robotctl listens briefly (--wait) for the node's CommandReject and
 Status (NavStatus after `nav`): a reject is printed with its reason and the
 rejected signal by their DBC names, and the exit status is 1.
+
+With --key FILE every state-changing command is followed by its
+Authenticator (secoc.py, docs/security.md), after an AuthSync exchange.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from typing import Any, Callable, Optional, TextIO
 
 import can
 
-from . import __version__, fingerprint, protocol
+from . import __version__, fingerprint, protocol, secoc
 from .cli import (CAN_HELP, ArgParser, UsageError, add_can_arguments, bus_kwargs, describe_bus,
                   node_id, nonneg_float, positive_float, setup_logging, write_output)
 
@@ -43,12 +46,22 @@ Send swipenav commands to a robot node and watch its telemetry.
   robotctl monitor [--json] [--duration S] decoded live telemetry
   robotctl info [--timeout S]             firmware version, build id and DBC fingerprint of the node
   robotctl dbc --node 3 -o node3.dbc      the DBC with node 3's frame ids
+  robotctl keygen -o robot.key            a new random 128-bit command key (mode 0600)
 
 Before a command that changes the robot, robotctl asks the node for its
 FirmwareInfo and refuses a robot built from another DBC (its protocol
 fingerprint differs from this host's), naming both; --ignore-protocol-mismatch
 goes on with a warning. `stop` is always sent. A robot that does not answer
 within --wait is not refused.
+
+Authentication (docs/security.md): a robot provisioned with a key (Status
+auth_open 0, "auth secured" in `robotctl status`) applies only commands
+followed by an Authenticator frame with a MAC under its key. With --key FILE
+(or $SWIPENAV_KEY) robotctl first asks the robot for its freshness counter
+(AuthSyncRequest / AuthSync, whose MAC it checks), then signs every command;
+a command rejected auth_replayed / auth_stale (the robot restarted, or
+another sender used the key meanwhile) is resynchronised and sent once more.
+The key file holds 32 hex digits and must be mode 0600 or 0400.
 """
 
 EPILOG = CAN_HELP + """
@@ -108,6 +121,11 @@ def follow_modes() -> dict[str, int]:
 
 
 # SetNavParams: flag -> (signal, set_ bit); w_o bounds go together.
+KEY_ENV = "SWIPENAV_KEY"
+# A keyed robot holds a command up to 20 ms for its Authenticator before it
+# rejects it auth_missing: a Status sooner than this after a send is no answer.
+AUTH_SETTLE = 0.05
+
 NAV_FIELDS = {"body_radius": ("body_radius", "set_body_radius"),
               "margin": ("clearance_margin", "set_clearance_margin"),
               "target": ("clearance_target", "set_clearance_target")}
@@ -124,6 +142,10 @@ def build_parser() -> ArgParser:
     ap.add_argument("--ignore-protocol-mismatch", action="store_true",
                     help="send even when the robot reports another DBC fingerprint than this host's "
                          "(default: refuse, exit 1)")
+    ap.add_argument("--key", metavar="FILE", default=os.environ.get(KEY_ENV) or None,
+                    help="the robot's command key (32 hex digits, mode 0600; see `robotctl keygen`): "
+                         "sign every command that changes the robot (default: $SWIPENAV_KEY; none: "
+                         "unsigned, which only a robot without a key accepts)")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = ap.add_subparsers(dest="cmd", metavar="COMMAND", parser_class=ArgParser,
                             help="what to send (robotctl COMMAND --help for its arguments)")
@@ -212,6 +234,13 @@ def build_parser() -> ArgParser:
                        description="Write the project's DBC with the bus ids of node --node, for "
                                    "`cantools decode` or `cantools monitor`.")
     p.add_argument("-o", "--output", metavar="FILE", help="output file (default: stdout)")
+
+    p = sub.add_parser("keygen", help="write a new random command key to a file (mode 0600)",
+                       description="Write a new random 128-bit key (Python's secrets) as 32 hex digits to FILE, "
+                                   "created with mode 0600; an existing file is never overwritten. Give the same "
+                                   "file to the robot (swipenav-sil-can --key FILE, or the STM32 key block), to "
+                                   "gesture-daemon (--key FILE or [security] key_file) and to robotctl (--key FILE).")
+    p.add_argument("-o", "--output", metavar="FILE", required=True, help="the new key file (must not exist)")
 
     # --node is also accepted after the command (robotctl dbc --node 3):
     # SUPPRESS keeps the top-level value unless it is given here.
@@ -315,9 +344,10 @@ def describe_status(sig: dict[str, Any]) -> str:
         state += f" ({sig['unreachable_reason']})"
     faults = [k[len("fault_"):] for k, v in sig.items() if k.startswith("fault_") and v]
     hb = "ok" if sig["heartbeat_ok"] else ("lost" if sig["watchdog_armed"] else "none")
+    auth = "" if "auth_open" not in sig else f", auth {'open' if sig['auth_open'] else 'secured'}"
     return (f"{state}, mode {sig['follow_mode']}, w_o {sig['w_o']:.3f}, w_g {sig['w_g']:.2f}, "
             f"obstacles {sig['obstacle_count']}, heartbeat {hb}, rejects {sig['reject_count']}, "
-            f"faults {','.join(faults) or 'none'}")
+            f"faults {','.join(faults) or 'none'}{auth}")
 
 
 def describe_nav_status(sig: dict[str, Any]) -> str:
@@ -358,6 +388,9 @@ class Session:
         self.node = args.node if args.node is not None else 0
         self.kw = bus_kwargs(args.interface, args.channel, args.bitrate)
         self.factory = bus_factory or (lambda **kw: can.Bus(**kw))
+        self.signer: Optional[secoc.CommandSigner] = None
+        if args.key:
+            self.signer = secoc.CommandSigner(secoc.load_key_file(args.key), self.node)
 
     def emit(self, obj: dict[str, Any], text: str) -> None:
         self.out.write((json.dumps(obj, separators=(",", ":")) if self.args.json else text) + "\n")
@@ -378,18 +411,46 @@ class Session:
         except (can.CanError, OSError) as exc:
             raise BusFailure(f"CAN {describe_bus(self.kw)}: send failed: {exc}") from None
 
+    def sync(self, bus: can.BusABC, timeout: float) -> None:
+        """AuthSync exchange of the signer (--key). Raises AuthFailure."""
+        assert self.signer is not None
+        try:
+            res = self.signer.sync(bus, timeout=timeout)
+        except secoc.KeyMismatch as exc:
+            raise AuthFailure(str(exc), mismatch=True) from None
+        except secoc.AuthSyncError as exc:
+            raise AuthFailure(str(exc)) from None
+        except (can.CanError, OSError) as exc:
+            raise BusFailure(f"CAN {describe_bus(self.kw)}: {exc}") from None
+        if res.open:
+            log.warning("robot node %d runs open (no key provisioned): commands are not authenticated, the robot "
+                        "accepts anyone's", self.node)
+        else:
+            log.info("robot node %d: authenticated commands from freshness %d on", self.node, self.signer.counter)
+
+    def sending_frames(self, frame: can.Message) -> list[can.Message]:
+        return [frame] if self.signer is None else self.signer.frames(frame)
+
+    def sending_bus(self, bus: can.BusABC) -> Any:
+        """bus, or with --key a view of it that signs what it sends."""
+        return bus if self.signer is None else secoc.SigningBus(bus, self.signer)
+
     def info(self) -> int:
         """FirmwareInfo of the node, compared with this host's DBC."""
         bus = self.open()
         try:
-            got = fingerprint.request(bus, self.node, self.args.timeout)
+            if self.signer is not None:
+                self.sync(bus, self.args.timeout)
+            got = fingerprint.request(self.sending_bus(bus), self.node, self.args.timeout)
         except (can.CanError, OSError) as exc:
             raise BusFailure(f"CAN {describe_bus(self.kw)}: {exc}") from None
         finally:
             bus.shutdown()
         if got is None:
-            log.error("no FirmwareInfo from node %d within %.1f s (robot off, another node id, or a firmware "
-                      "without it)", self.node, self.args.timeout)
+            log.error("no FirmwareInfo from node %d within %.1f s (robot off, another node id, a firmware "
+                      "without it%s)", self.node, self.args.timeout,
+                      ", or a robot that requires authenticated commands: pass --key FILE" if self.signer is None
+                      else "")
             return 1
         ours = protocol.fingerprint()
         same = got.dbc_hash == ours
@@ -408,12 +469,23 @@ class Session:
     def command(self, frames: list[can.Message], until: str = "Status", check_protocol: bool = True) -> int:
         """Sends frames, then listens --wait s for rejects of them, up to the
         first `until` frame of the node (printed). First, unless
-        check_protocol is false, the node's FirmwareInfo is checked."""
+        check_protocol is false, the node's FirmwareInfo is checked; with
+        --key, the freshness counter is synchronised before anything else."""
         bus = self.open()
         try:
+            if self.signer is not None:
+                try:
+                    self.sync(bus, max(self.args.wait, 0.5))
+                except AuthFailure as exc:
+                    if not check_protocol:  # a stop always goes out
+                        log.warning("%s: sending it anyway", exc)
+                    else:
+                        if not exc.mismatch:
+                            self._refuse_other_protocol(bus)
+                        raise AuthFailure(f"{exc}; nothing sent", exc.mismatch) from None
             if check_protocol:
                 try:
-                    fingerprint.check(bus, self.node, ignore=self.args.ignore_protocol_mismatch,
+                    fingerprint.check(self.sending_bus(bus), self.node, ignore=self.args.ignore_protocol_mismatch,
                                       timeout=max(self.args.wait, 0.05))
                 except fingerprint.ProtocolMismatch as exc:
                     log.error("refusing to send: %s", exc)
@@ -423,43 +495,84 @@ class Session:
                 # telemetry that came in meanwhile is not the reply to what follows
                 while bus.recv(timeout=0) is not None:
                     pass
-            for f in frames:
-                self.send(bus, f)
-                d = protocol.decode(f, decode_choices=True)
-                assert d is not None
-                self.emit({"event": "sent", "node": self.node, "message": d.name, "id": f.arbitration_id,
-                           "data": f.data.hex(), "signals": {k: _plain(v) for k, v in d.signals.items()}},
-                          f"sent {_fmt(d)} (id {f.arbitration_id:#05x} data {f.data.hex()})")
-            cmd_ids = {protocol.split_can_id(f.arbitration_id)[1] for f in frames}
-            status = 0
-            end = time.monotonic() + self.args.wait
-            while self.args.wait > 0:
-                left = end - time.monotonic()
-                if left <= 0:
-                    break
-                msg = bus.recv(timeout=left)
-                if msg is None:
-                    break
-                try:
-                    d = protocol.decode(msg, decode_choices=True)
-                except protocol.ProtocolError:
-                    continue
-                if d is None or d.node_id != self.node:
-                    continue
-                if d.name == "CommandReject" and int(d.signals["rejected_id"]) in cmd_ids:
-                    name, sig = reject_names(d.signals)
-                    self.emit({"event": "reject", "node": self.node, "message": name, "signal_name": sig,
-                               **{k: _plain(v) for k, v in d.signals.items()}},
-                              f"REJECTED by node {self.node}: {name}: reason {d.signals['reason']} "
-                              f"(signal {sig}, length {d.signals['length']})")
-                    status = 1
-                elif d.name == until:
-                    self.emit({"event": until.lower(), "node": self.node,
-                               "signals": {k: _plain(v) for k, v in d.signals.items()}}, _fmt(d))
-                    break
-            return status
+            return self._send_and_listen(bus, frames, until)
         finally:
             bus.shutdown()
+
+    def _refuse_other_protocol(self, bus: can.BusABC) -> None:
+        """No AuthSync came: a robot of another DBC may not know the frame;
+        say so rather than blame the key."""
+        try:
+            fingerprint.check(bus, self.node, ignore=False, timeout=max(self.args.wait, 0.05))
+        except fingerprint.ProtocolMismatch as exc:
+            raise AuthFailure(f"refusing to send: {exc}") from None
+        except (can.CanError, OSError):
+            pass
+
+    def _send_frames(self, bus: can.BusABC, frames: list[can.Message]) -> float:
+        """Sends frames (each with its Authenticator under --key); the time of the last."""
+        for f in frames:
+            for out in self.sending_frames(f):
+                self.send(bus, out)
+            d = protocol.decode(f, decode_choices=True)
+            assert d is not None
+            self.emit({"event": "sent", "node": self.node, "message": d.name, "id": f.arbitration_id,
+                       "data": f.data.hex(), "signals": {k: _plain(v) for k, v in d.signals.items()}},
+                      f"sent {_fmt(d)} (id {f.arbitration_id:#05x} data {f.data.hex()})")
+        return time.monotonic()
+
+    def _send_and_listen(self, bus: can.BusABC, frames: list[can.Message], until: str) -> int:
+        cmd_ids = {protocol.split_can_id(f.arbitration_id)[1] for f in frames}
+        sent_at = self._send_frames(bus, frames)
+        resent = False
+        status = 0
+        answer: Optional[protocol.Decoded] = None  # an `until` frame that came before AUTH_SETTLE
+        end = time.monotonic() + self.args.wait
+        settle = min(self.args.wait, AUTH_SETTLE)
+        while self.args.wait > 0:
+            now = time.monotonic()
+            left = end - now
+            if answer is not None and now >= sent_at + settle:
+                break
+            if left <= 0:
+                break
+            msg = bus.recv(timeout=min(left, sent_at + settle - now) if answer is not None else left)
+            if msg is None:
+                if answer is None:
+                    break
+                continue
+            try:
+                d = protocol.decode(msg, decode_choices=True)
+            except protocol.ProtocolError:
+                continue
+            if d is None or d.node_id != self.node:
+                continue
+            if d.name == "CommandReject" and int(d.signals["rejected_id"]) in cmd_ids:
+                name, sig = reject_names(d.signals)
+                reason = str(d.signals["reason"])
+                if self.signer is not None and reason in secoc.RESYNC_REJECTS and not resent:
+                    log.warning("node %d rejected %s: %s (the robot restarted, or another sender used the key "
+                                "meanwhile): resynchronising and sending it once more", self.node, name, reason)
+                    self.sync(bus, max(self.args.wait, 0.5))
+                    resent, answer = True, None
+                    sent_at = self._send_frames(bus, frames)
+                    end = time.monotonic() + self.args.wait
+                    continue
+                self.emit({"event": "reject", "node": self.node, "message": name, "signal_name": sig,
+                           **{k: _plain(v) for k, v in d.signals.items()}},
+                          f"REJECTED by node {self.node}: {name}: reason {reason} "
+                          f"(signal {sig}, length {d.signals['length']})")
+                if reason == "auth_bad_mac":
+                    log.error("the robot rejected the MAC: is --key the robot's key?")
+                elif reason == "auth_missing" and self.signer is None:
+                    log.error("the robot requires authenticated commands: pass --key FILE")
+                status = 1
+            elif d.name == until:
+                answer = d
+        if answer is not None:
+            self.emit({"event": until.lower(), "node": self.node,
+                       "signals": {k: _plain(v) for k, v in answer.signals.items()}}, _fmt(answer))
+        return status
 
     def status(self) -> int:
         """One Status and one NavStatus of the node (NavStatus may be absent:
@@ -501,11 +614,14 @@ class Session:
     def heartbeat(self) -> int:
         bus = self.open()
         try:
+            if self.signer is not None:
+                self.sync(bus, 1.0)
             n = 0
             period = 1.0 / self.args.rate
             nxt = time.monotonic()
             while not self.args.count or n < self.args.count:
-                self.send(bus, protocol.encode(self.node, "Heartbeat", {"counter": n & 0xFF}))
+                for f in self.sending_frames(protocol.encode(self.node, "Heartbeat", {"counter": n & 0xFF})):
+                    self.send(bus, f)
                 n += 1
                 nxt += period
                 time.sleep(max(0.0, nxt - time.monotonic()))
@@ -563,6 +679,14 @@ class BusFailure(Exception):
     pass
 
 
+class AuthFailure(Exception):
+    """The AuthSync exchange failed (no answer, or not under our key: mismatch): exit 1."""
+
+    def __init__(self, message: str, mismatch: bool = False) -> None:
+        super().__init__(message)
+        self.mismatch = mismatch
+
+
 def main(argv: list[str] | None = None, *, bus_factory: Callable[..., can.BusABC] | None = None,
          stdout: TextIO | None = None) -> int:
     ap = build_parser()
@@ -570,6 +694,11 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., can.BusABC
     setup_logging(args.verbose)
     out = stdout or sys.stdout
     try:
+        if args.cmd == "keygen":
+            secoc.write_new_key_file(args.output)
+            log.info("wrote a new key to %s (mode 0600): give it to the robot, gesture-daemon and robotctl",
+                     args.output)
+            return 0
         if args.cmd == "dbc":
             node = args.node if args.node is not None else 0
             text = protocol.database_for_node(node).as_dbc_string()
@@ -591,9 +720,9 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., can.BusABC
         # a stop always goes out, whatever protocol the robot speaks
         return s.command(_frames(args, s.node), until="NavStatus" if args.cmd == "nav" else "Status",
                          check_protocol=args.cmd != "stop")
-    except (UsageError, protocol.ProtocolError) as exc:
+    except (UsageError, protocol.ProtocolError, secoc.KeyFileError) as exc:
         ap.fail(str(exc))
-    except BusFailure as exc:
+    except (BusFailure, AuthFailure) as exc:
         log.error("%s", exc)
         return 1
     except KeyboardInterrupt:

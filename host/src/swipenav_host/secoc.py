@@ -67,6 +67,10 @@ class AuthSyncError(RuntimeError):
     """No AuthSync answer, or one whose MAC does not verify under our key."""
 
 
+class KeyMismatch(AuthSyncError):
+    """The robot answered, but its AuthSync does not verify under our key."""
+
+
 # ---------------------------------------------------------------- key files
 _KEY_RE = re.compile(r"[0-9A-Fa-f]{32}\n?")
 
@@ -299,7 +303,7 @@ class CommandSigner:
                 deadline = min(deadline, time.monotonic() + 0.1)
         self.cancel_sync()
         if bad:
-            raise AuthSyncError(f"node {self.node_id}: the robot's AuthSync does not verify under this key: "
+            raise KeyMismatch(f"node {self.node_id}: the robot's AuthSync does not verify under this key: "
                                 "is --key the robot's key?")
         raise AuthSyncError(f"node {self.node_id}: no AuthSync within {timeout:g} s (robot off, another node "
                             "id, or a firmware without command authentication)")
