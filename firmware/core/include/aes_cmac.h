@@ -18,10 +18,12 @@
 #define AES128_KEY_BYTES 16u
 #define AES_BLOCK_BYTES 16u
 
-/* AES-128 expanded key: the 11 round keys, 44 words, big-endian per word as
- * FIPS 197 writes w[i]. */
+/* AES-128 expanded key: the 11 round keys in the bitsliced form that
+ * aes_cmac.c computes with (round key i, plane b: bit b of each of its 16
+ * bytes, byte 4c + r at bit 4r + c); 176 bytes, as the 44 words of FIPS 197
+ * would be. aes128_key_word() reads w[i] back. */
 typedef struct {
-    uint32_t w[44];
+    uint16_t rk[11][8];
 } aes128_key_t;
 
 /* CMAC key: the expanded AES key and the subkeys K1, K2 of RFC 4493 2.3. */
@@ -33,6 +35,10 @@ typedef struct {
 
 /* FIPS 197 5.2 key expansion. */
 void aes128_expand_key(aes128_key_t *out, const uint8_t key[AES128_KEY_BYTES]);
+
+/* w[i] of FIPS 197 5.2 (big-endian, as FIPS 197 writes it), 0 <= i < 44,
+ * read back from the expanded key (0 for i >= 44); for tests. */
+uint32_t aes128_key_word(const aes128_key_t *key, unsigned i);
 
 /* FIPS 197 5.1: in and out may be the same buffer. */
 void aes128_encrypt_block(const aes128_key_t *key, const uint8_t in[AES_BLOCK_BYTES],
