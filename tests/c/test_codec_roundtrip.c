@@ -23,7 +23,7 @@ typedef struct {
     uint8_t start, len, is_signed;
 } sig_t;
 
-#define MAXSIG 16
+#define MAXSIG 17
 
 typedef void (*rt_fn_t)(const int64_t *in, int64_t *out, uint8_t *bytes, int *pack_ret, int *unpack_ret);
 typedef void (*re_fn_t)(const uint8_t *in, uint8_t *out);
@@ -71,12 +71,15 @@ typedef struct {
     X(set_body_radius) X(set_clearance_margin) X(set_clearance_target) X(set_w_o_bounds)
 #define F_STATUS(X) X(state) X(follow_mode) X(heartbeat_ok) X(watchdog_armed) X(w_o) X(obstacle_count) \
     X(unreachable_reason) X(fault_heartbeat_lost) X(fault_can_error) X(fault_can_bus_off) X(fault_rx_overflow)               \
-    X(fault_drive_saturated) X(fault_stalled) X(fault_watchdog_reset) X(reject_count) X(w_g)
+    X(fault_drive_saturated) X(fault_stalled) X(fault_watchdog_reset) X(auth_open) X(reject_count) X(w_g)
 #define F_POSE(X) X(x) X(y) X(theta) X(stamp_ms)
 #define F_VELOCITY(X) X(v) X(omega) X(wheel_r) X(wheel_l)
 #define F_COMMAND_REJECT(X) X(rejected_id) X(reason) X(signal) X(length)
 #define F_BUS_HEALTH(X) X(tx_error_count) X(rx_error_count) X(bus_off_count) X(rx_dropped)
 #define F_FIRMWARE_INFO(X) X(dbc_hash) X(version_major) X(version_minor) X(version_patch) X(build_id)
+#define F_AUTHENTICATOR(X) X(auth_id) X(reserved) X(freshness) X(mac)
+#define F_AUTH_SYNC_REQUEST(X) X(nonce)
+#define F_AUTH_SYNC(X) X(freshness) X(mac)
 #define F_NAV_STATUS(X) X(nav_state) X(floor_active) X(waypoint_index) X(waypoint_count) X(clearance) \
     X(clearance_target) X(body_radius) X(escapes) X(plans)
 
@@ -94,6 +97,9 @@ DEFINE_RT(command_reject, F_COMMAND_REJECT)
 DEFINE_RT(bus_health, F_BUS_HEALTH)
 DEFINE_RT(nav_status, F_NAV_STATUS)
 DEFINE_RT(firmware_info, F_FIRMWARE_INFO)
+DEFINE_RT(authenticator, F_AUTHENTICATOR)
+DEFINE_RT(auth_sync_request, F_AUTH_SYNC_REQUEST)
+DEFINE_RT(auth_sync, F_AUTH_SYNC)
 
 /* protocol/swipenav.dbc, signal by signal (SG_ name : start|len@1+/-) */
 static const msg_t msgs[] = {
@@ -112,13 +118,17 @@ static const msg_t msgs[] = {
         { "w_o_min", 30, 10, 0 }, { "w_o_max", 40, 10, 0 }, { "set_body_radius", 50, 1, 0 },
         { "set_clearance_margin", 51, 1, 0 }, { "set_clearance_target", 52, 1, 0 }, { "set_w_o_bounds", 53, 1, 0 } },
       rt_set_nav_params, re_set_nav_params },
-    { "Status", 16, 8, 16,
+    { "Authenticator", 8, 8, 4,
+      { { "auth_id", 0, 5, 0 }, { "reserved", 5, 3, 0 }, { "freshness", 8, 24, 0 }, { "mac", 32, 32, 0 } },
+      rt_authenticator, re_authenticator },
+    { "AuthSyncRequest", 9, 4, 1, { { "nonce", 0, 32, 0 } }, rt_auth_sync_request, re_auth_sync_request },
+    { "Status", 16, 8, 17,
       { { "state", 0, 3, 0 }, { "follow_mode", 3, 3, 0 }, { "heartbeat_ok", 6, 1, 0 }, { "watchdog_armed", 7, 1, 0 },
         { "w_o", 8, 16, 0 }, { "obstacle_count", 24, 6, 0 }, { "unreachable_reason", 30, 2, 0 },
         { "fault_heartbeat_lost", 32, 1, 0 },
         { "fault_can_error", 33, 1, 0 }, { "fault_can_bus_off", 34, 1, 0 }, { "fault_rx_overflow", 35, 1, 0 },
         { "fault_drive_saturated", 36, 1, 0 }, { "fault_stalled", 37, 1, 0 }, { "fault_watchdog_reset", 38, 1, 0 },
-        { "reject_count", 40, 8, 0 }, { "w_g", 48, 16, 0 } },
+        { "auth_open", 39, 1, 0 }, { "reject_count", 40, 8, 0 }, { "w_g", 48, 16, 0 } },
       rt_status, re_status },
     { "Pose", 17, 8, 4, { { "x", 0, 16, 1 }, { "y", 16, 16, 1 }, { "theta", 32, 16, 1 }, { "stamp_ms", 48, 16, 0 } },
       rt_pose, re_pose },
@@ -141,6 +151,7 @@ static const msg_t msgs[] = {
       { { "dbc_hash", 0, 32, 0 }, { "version_major", 32, 4, 0 }, { "version_minor", 36, 6, 0 },
         { "version_patch", 42, 6, 0 }, { "build_id", 48, 16, 0 } },
       rt_firmware_info, re_firmware_info },
+    { "AuthSync", 23, 8, 2, { { "freshness", 0, 32, 0 }, { "mac", 32, 32, 0 } }, rt_auth_sync, re_auth_sync },
 };
 #define NMSG (sizeof msgs / sizeof msgs[0])
 
@@ -184,19 +195,21 @@ static void test_frame_ids_and_lengths_match_dbc(void **state)
     const uint32_t ids[] = { SWIPENAV_CAN_SET_WEIGHTS_FRAME_ID, SWIPENAV_CAN_SET_GOAL_FRAME_ID,
                              SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID, SWIPENAV_CAN_OBSTACLE_REMOVE_FRAME_ID,
                              SWIPENAV_CAN_COMMAND_FRAME_ID, SWIPENAV_CAN_HEARTBEAT_FRAME_ID,
-                             SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID,
+                             SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID, SWIPENAV_CAN_AUTHENTICATOR_FRAME_ID,
+                             SWIPENAV_CAN_AUTH_SYNC_REQUEST_FRAME_ID,
                              SWIPENAV_CAN_STATUS_FRAME_ID, SWIPENAV_CAN_POSE_FRAME_ID,
                              SWIPENAV_CAN_VELOCITY_FRAME_ID, SWIPENAV_CAN_COMMAND_REJECT_FRAME_ID,
                              SWIPENAV_CAN_BUS_HEALTH_FRAME_ID, SWIPENAV_CAN_NAV_STATUS_FRAME_ID,
-                             SWIPENAV_CAN_FIRMWARE_INFO_FRAME_ID };
+                             SWIPENAV_CAN_FIRMWARE_INFO_FRAME_ID, SWIPENAV_CAN_AUTH_SYNC_FRAME_ID };
     const uint8_t lens[] = { SWIPENAV_CAN_SET_WEIGHTS_LENGTH, SWIPENAV_CAN_SET_GOAL_LENGTH,
                              SWIPENAV_CAN_OBSTACLE_SET_LENGTH, SWIPENAV_CAN_OBSTACLE_REMOVE_LENGTH,
                              SWIPENAV_CAN_COMMAND_LENGTH, SWIPENAV_CAN_HEARTBEAT_LENGTH,
-                             SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH,
+                             SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH, SWIPENAV_CAN_AUTHENTICATOR_LENGTH,
+                             SWIPENAV_CAN_AUTH_SYNC_REQUEST_LENGTH,
                              SWIPENAV_CAN_STATUS_LENGTH, SWIPENAV_CAN_POSE_LENGTH,
                              SWIPENAV_CAN_VELOCITY_LENGTH, SWIPENAV_CAN_COMMAND_REJECT_LENGTH,
                              SWIPENAV_CAN_BUS_HEALTH_LENGTH, SWIPENAV_CAN_NAV_STATUS_LENGTH,
-                             SWIPENAV_CAN_FIRMWARE_INFO_LENGTH };
+                             SWIPENAV_CAN_FIRMWARE_INFO_LENGTH, SWIPENAV_CAN_AUTH_SYNC_LENGTH };
     for (size_t i = 0; i < NMSG; i++) {
         assert_int_equal(ids[i], msgs[i].frame_id);
         assert_int_equal(lens[i], msgs[i].length);

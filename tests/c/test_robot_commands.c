@@ -632,6 +632,7 @@ static void test_unknown_and_robot_to_host_ids_are_ignored(void **state)
     const uint8_t data[8] = { 1, 2, 3, 4, 5, 6, 7, 8 };
     for (uint32_t cmd = 0; cmd < 32; cmd++) {
         if (cmd >= 1 && cmd <= 7) continue; /* the host -> robot commands */
+        if (cmd == SWIPENAV_CAN_AUTH_SYNC_REQUEST_FRAME_ID) continue; /* answered: test_robot_auth.c */
         for (uint8_t dlc = 0; dlc <= 8; dlc++) {
             snapshot_before();
             send_raw(bus_id(0, cmd), data, dlc);

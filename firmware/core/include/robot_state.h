@@ -26,6 +26,7 @@
 #include "wheel_pi.h"
 #include "odometry.h"
 #include "nav.h"
+#include "auth.h"
 
 /* Bits of robot.staged: weights received, applied at the next planner step. */
 #define ROBOT_STAGED_W_O 1u
@@ -67,6 +68,9 @@ struct robot {
     bool watchdog_armed;
     bool heartbeat_ok;
     uint32_t last_heartbeat_ms;
+
+    /* command authentication (auth.h, docs/security.md) */
+    auth_state_t auth;
 
     /* faults and counters */
     uint8_t faults;                /* ROBOT_FAULT_* (latched until Reset) */

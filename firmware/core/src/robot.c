@@ -155,6 +155,7 @@ int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal
     robot->w_o = cfg->default_w_o;
     robot->w_g = cfg->default_w_g;
     obstacle_table_clear(&robot->obstacles);
+    auth_init(&robot->auth); /* open until robot_provision_key */
     robot->nav_params = cfg->nav;
     robot->sense.clearance_m = NAV_CLEARANCE_NONE_M;
     wheel_pi_reset(&robot->pi_r);
@@ -177,6 +178,16 @@ int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal
     robot->hal.motor_set_voltage(robot->hal.ctx, 0, 0);
     robot->info_now = true; /* FirmwareInfo after every power-on reset */
     return 0;
+}
+
+void robot_provision_key(robot_t *robot, const uint8_t key[16])
+{
+    uint32_t reservation = 0u;
+    ROBOT_ASSERT(robot != NULL && key != NULL);
+    if (robot->hal.freshness_load == NULL || !robot->hal.freshness_load(robot->hal.ctx, &reservation)) {
+        reservation = 0u; /* nothing stored: a new robot */
+    }
+    auth_provision(&robot->auth, key, reservation);
 }
 
 /* ------------------------------------------------------------- commands */
@@ -511,6 +522,7 @@ void robot_tick(robot_t *robot)
     }
     drive(robot);
     heartbeat_watchdog(robot);
+    robot_auth_tick(robot);
     telemetry(robot);
 }
 

@@ -122,6 +122,11 @@ static void send_reject(robot_t *robot, uint32_t command_id, reject_reason_t rea
     }
 }
 
+static uint32_t cmd_of(const can_frame_t *f)
+{
+    return (uint32_t)f->id & COMMAND_ID_MASK;
+}
+
 /* ------------------------------------------------------------- commands */
 
 /* Each handler returns 0 when accepted (and applied), or sets *reason and
@@ -407,18 +412,11 @@ static const command_entry_t commands[] = {
     { SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID, SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH, on_set_nav_params },
 };
 
-void robot_on_can_frame(robot_t *robot, const can_frame_t *frame)
+/* Handle a command frame as an open robot does: the DLC and the handler's
+ * checks, a CommandReject on failure. false when cmd is not a command. */
+static bool dispatch_command(robot_t *robot, uint32_t cmd, const can_frame_t *frame)
 {
     size_t i;
-    /* a NULL robot or frame is the caller's bug, not bus noise */
-    ROBOT_ASSERT(robot != NULL && frame != NULL);
-    if (frame->id > 0x7FFu) {
-        return; /* not an 11-bit id: bus input, ignored */
-    }
-    if ((uint32_t)(frame->id >> NODE_SHIFT) != robot->cfg.node_id) {
-        return; /* another node's frame */
-    }
-    const uint32_t cmd = (uint32_t)frame->id & COMMAND_ID_MASK;
     for (i = 0; i < sizeof(commands) / sizeof(commands[0]); i++) {
         if (commands[i].id != cmd) {
             continue;
@@ -429,9 +427,87 @@ void robot_on_can_frame(robot_t *robot, const can_frame_t *frame)
             commands[i].handler(robot, frame, &reason, &signal) != 0) {
             send_reject(robot, cmd, reason, signal, frame->dlc);
         }
+        return true;
+    }
+    return false;
+}
+
+static bool is_command(uint32_t cmd)
+{
+    size_t i;
+    for (i = 0; i < sizeof(commands) / sizeof(commands[0]); i++) {
+        if (commands[i].id == cmd) {
+            return true;
+        }
+    }
+    return false;
+}
+
+static void send_auth_reject(robot_t *robot, const auth_reject_t *r)
+{
+    send_reject(robot, r->command_id, (reject_reason_t)r->reason, r->signal, r->dlc);
+}
+
+/* AuthSyncRequest: answer with the freshness value and its MAC over the
+ * host's nonce (docs/security.md). Not authenticated: it changes nothing. */
+static void on_auth_sync_request(robot_t *robot, const can_frame_t *f)
+{
+    uint8_t out[SWIPENAV_CAN_AUTH_SYNC_LENGTH];
+    if (f->dlc != SWIPENAV_CAN_AUTH_SYNC_REQUEST_LENGTH) {
+        send_reject(robot, SWIPENAV_CAN_AUTH_SYNC_REQUEST_FRAME_ID, REJECT_BAD_LENGTH, SIGNAL_NONE, f->dlc);
         return;
     }
+    auth_sync_answer(&robot->auth, (uint8_t)robot->cfg.node_id, (uint8_t)SWIPENAV_CAN_AUTH_SYNC_FRAME_ID,
+                     f->data, out);
+    robot_send(robot, SWIPENAV_CAN_AUTH_SYNC_FRAME_ID, out, (uint8_t)sizeof(out));
+}
+
+void robot_on_can_frame(robot_t *robot, const can_frame_t *frame)
+{
+    /* a NULL robot or frame is the caller's bug, not bus noise */
+    ROBOT_ASSERT(robot != NULL && frame != NULL);
+    if (frame->id > 0x7FFu) {
+        return; /* not an 11-bit id: bus input, ignored */
+    }
+    if ((uint32_t)(frame->id >> NODE_SHIFT) != robot->cfg.node_id) {
+        return; /* another node's frame */
+    }
+    const uint32_t cmd = (uint32_t)frame->id & COMMAND_ID_MASK;
+    if (cmd == SWIPENAV_CAN_AUTH_SYNC_REQUEST_FRAME_ID) {
+        on_auth_sync_request(robot, frame);
+        return;
+    }
+    if (!robot->auth.provisioned) {
+        /* open robot: commands apply at once, Authenticators are ignored */
+        (void)dispatch_command(robot, cmd, frame);
+        return;
+    }
+    if (is_command(cmd)) {
+        auth_reject_t dropped;
+        if (auth_hold(&robot->auth, frame, &dropped)) {
+            send_auth_reject(robot, &dropped);
+        }
+        return;
+    }
+    if (cmd == SWIPENAV_CAN_AUTHENTICATOR_FRAME_ID) {
+        can_frame_t held;
+        auth_reject_t r;
+        if (auth_check(&robot->auth, (uint8_t)robot->cfg.node_id, frame, robot->hal.freshness_store,
+                       robot->hal.ctx, &held, &r) == AUTH_ACCEPT) {
+            (void)dispatch_command(robot, cmd_of(&held), &held);
+        } else {
+            send_auth_reject(robot, &r);
+        }
+    }
     /* unknown command id, or a robot -> host frame (Status, Pose, ...): ignored */
+}
+
+void robot_auth_tick(robot_t *robot)
+{
+    auth_reject_t r;
+    if (auth_tick(&robot->auth, &r)) {
+        send_auth_reject(robot, &r);
+    }
 }
 
 /* ------------------------------------------------------------- telemetry */
@@ -456,6 +532,7 @@ void robot_send_status(robot_t *robot)
     m.fault_drive_saturated = (robot->faults & ROBOT_FAULT_DRIVE_SATURATED) ? 1u : 0u;
     m.fault_stalled = (robot->faults & ROBOT_FAULT_STALLED) ? 1u : 0u;
     m.fault_watchdog_reset = (robot->faults & ROBOT_FAULT_WATCHDOG_RESET) ? 1u : 0u;
+    m.auth_open = (uint8_t)(robot->auth.provisioned ? 0u : 1u);
     m.reject_count = robot->reject_count;
     m.w_g = satu16(robot_fx_to_raw(robot->w_g, 100), 50000);
     if (swipenav_can_status_pack(buf, &m, sizeof(buf)) == (int)sizeof(buf)) {

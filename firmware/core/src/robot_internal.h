@@ -23,6 +23,8 @@ void robot_send_velocity(robot_t *robot);
 void robot_send_bus_health(robot_t *robot);
 void robot_send_nav_status(robot_t *robot);
 void robot_send_firmware_info(robot_t *robot);
+/* One tick of the held command's wait for its Authenticator (robot_can.c). */
+void robot_auth_tick(robot_t *robot);
 /* The DBC ranges and cross-field rules of SetNavParams. */
 bool robot_nav_params_valid(const nav_params_t *p);
 

@@ -55,6 +55,7 @@ static inline void test_hal_encoder(void *ctx, uint32_t *r, uint32_t *l)
 static inline robot_hal_t test_hal_make(test_hal_t *h)
 {
     robot_hal_t hal;
+    memset(&hal, 0, sizeof(hal)); /* hooks a test does not set stay NULL */
     memset(h, 0, sizeof(*h));
     hal.ctx = h;
     hal.can_send = test_hal_can_send;
