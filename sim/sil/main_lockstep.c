@@ -33,7 +33,9 @@
 static const char usage_text[] =
     "usage: " PROG " --plant PLANT.toml --config SCEN.conf --frames IN.log\n"
     "                    --trace OUT.csv --tx-log OUT.log [--trace-every N] [--quiet]\n"
+    "                    [--key KEYFILE [--freshness-file FILE]]\n"
     "       " PROG " --plant PLANT.toml --batch LIST [--trace-every N] [--quiet]\n"
+    "                    [--key KEYFILE]\n"
     "\n"
     "Lockstep software-in-the-loop: the real firmware core (robot_tick at 1 kHz)\n"
     "drives the DC-motor + body plant (paper eqs. 1-7, RK4, voltage held over each\n"
@@ -65,6 +67,14 @@ static const char usage_text[] =
     "                     starting with # are skipped. A scene that fails is reported\n"
     "                     as `LIST:LINE: reason` on stderr and the others still run.\n"
     "                     Without --quiet one summary line per scene on stdout.\n"
+    "  --key FILE         provision the robot's 128-bit command key\n"
+    "                     (docs/security.md): 32 hex digits, mode 0600 (robotctl\n"
+    "                     keygen writes one). Every state-changing command then\n"
+    "                     needs its Authenticator frame. Without it the robot runs\n"
+    "                     open (Status.auth_open = 1).\n"
+    "  --freshness-file FILE  the robot's persistent freshness store (read at\n"
+    "                     start, created when missing); without it the\n"
+    "                     reservation starts at 0. Not with --batch.\n"
     "  --trace-every N    write every N-th tick only (default 1)\n"
     "  --quiet            no summary on stdout\n"
     "  --help             this text\n"
@@ -146,6 +156,9 @@ typedef struct {
     const char *config, *frames, *trace, *txlog;  /* txlog may be NULL (batch only) */
 } scene_files_t;
 
+/* --key and --freshness-file: the same for every scene of a batch */
+static const char *key_path, *freshness_path;
+
 /* One scene from a fresh world; base = the plant file's parameters (the
  * scene's plant.<key> overrides apply to a copy). Returns the exit status. */
 static int run_scene(const plant_params_t *base, const scene_files_t *f, unsigned long trace_every,
@@ -197,6 +210,11 @@ static int run_scene(const plant_params_t *base, const scene_files_t *f, unsigne
     if (sil_world_init(&world, &params, sc.start_x_m, sc.start_y_m, sc.start_theta_rad, sc.node_id,
                        err, sizeof err) != 0) {
         scene_error(where, "%s: %s", f->config, err);
+        candump_reader_close(&rd);
+        return EXIT_USAGE;
+    }
+    if (key_path != NULL && sil_world_provision(&world, key_path, freshness_path, err, sizeof err) != 0) {
+        scene_error(where, "%s", err);
         candump_reader_close(&rd);
         return EXIT_USAGE;
     }
@@ -434,6 +452,10 @@ int main(int argc, char **argv)
             slot = &f.txlog;
         } else if (strcmp(a, "--batch") == 0) {
             slot = &batch_path;
+        } else if (strcmp(a, "--key") == 0) {
+            slot = &key_path;
+        } else if (strcmp(a, "--freshness-file") == 0) {
+            slot = &freshness_path;
         } else if (strcmp(a, "--trace-every") == 0) {
             if (i + 1 >= argc) {
                 return usage_error("--trace-every needs a value", NULL);
@@ -454,6 +476,12 @@ int main(int argc, char **argv)
         *slot = argv[++i];
     }
     if (plant_path == NULL) return usage_error("missing --plant FILE", NULL);
+    if (freshness_path != NULL && key_path == NULL) {
+        return usage_error("--freshness-file needs --key KEYFILE", NULL);
+    }
+    if (freshness_path != NULL && batch_path != NULL) {
+        return usage_error("--freshness-file is one robot's store: not with --batch", NULL);
+    }
     if (batch_path != NULL) {
         if (f.config != NULL || f.frames != NULL || f.trace != NULL || f.txlog != NULL) {
             return usage_error("--batch takes the scenes' files from LIST: no --config, --frames, "

@@ -57,6 +57,7 @@ static const char usage_text[] =
     "                        [--speed X] [--duration S] [--trace OUT.csv] [--trace-every N]\n"
     "                        [--stats OUT.json] [--stats-interval S] [--deadline-us D]\n"
     "                        [--rx-budget N] [--rt-priority P] [--mlock] [--quiet]\n"
+    "                        [--key KEYFILE --freshness-file FILE]\n"
     "\n"
     "Real-time software-in-the-loop robot on a SocketCAN bus: the real firmware\n"
     "core at 1 kHz drives the simulated plant (paper eqs. 1-7), paced by the wall\n"
@@ -89,6 +90,15 @@ static const char usage_text[] =
     "  --rt-priority P    run the tick loop SCHED_FIFO at priority P (1..99), like\n"
     "                     the MCU's timer interrupt (needs root or CAP_SYS_NICE;\n"
     "                     default: normal scheduling)\n"
+    "  --key FILE         provision the robot's 128-bit command key\n"
+    "                     (docs/security.md): 32 hex digits, mode 0600 (robotctl\n"
+    "                     keygen writes one). Every state-changing command then\n"
+    "                     needs its Authenticator frame; without --key the robot\n"
+    "                     runs open (Status.auth_open = 1)\n"
+    "  --freshness-file FILE  the robot's persistent freshness store, required\n"
+    "                     with --key (the SIL's flash: it keeps an old recording\n"
+    "                     from replaying after a restart); created when missing,\n"
+    "                     rewritten atomically once per 1024 accepted commands\n"
     "  --mlock            before sim time 0, read in and lock the memory mapped so\n"
     "                     far (code and data of this program and its libraries,\n"
     "                     mlockall MCL_CURRENT), so that no tick waits for a page\n"
@@ -272,6 +282,7 @@ int main(int argc, char **argv)
 {
     const char *ifname = NULL, *plant_path = NULL, *config_path = NULL;
     const char *trace_path = NULL, *stats_path = NULL;
+    const char *key_path = NULL, *freshness_path = NULL;
     double speed = 1.0, duration_s = -1.0, stats_interval_s = 10.0, deadline_us = 1000.0;
     unsigned long node_arg = 0, trace_every = 10, rx_budget = 64, rt_prio = 0;
     int node_given = 0, quiet = 0, mlock_all = 0, i, rc = 0, goal_seen = 0;
@@ -341,6 +352,10 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--rx-budget") == 0) {
             if (sil_parse_uint(v, 1, 4096, &rx_budget) != 0)
                 return usage_error("--rx-budget must be an integer 1..4096, got", v);
+        } else if (strcmp(a, "--key") == 0) {
+            key_path = v;
+        } else if (strcmp(a, "--freshness-file") == 0) {
+            freshness_path = v;
         } else if (strcmp(a, "--rt-priority") == 0) {
             if (sil_parse_uint(v, 1, 99, &rt_prio) != 0)
                 return usage_error("--rt-priority must be an integer 1..99, got", v);
@@ -350,6 +365,10 @@ int main(int argc, char **argv)
     }
     if (ifname == NULL) return usage_error("missing --interface IF (e.g. vcan0)", NULL);
     if (plant_path == NULL) return usage_error("missing --plant FILE (e.g. sim/params/plant.toml)", NULL);
+    if ((key_path == NULL) != (freshness_path == NULL)) {
+        return usage_error("--key and --freshness-file go together (the key needs its persistent freshness store)",
+                           NULL);
+    }
 
     if (plant_file_load(&plant_conf, plant_path, &params, err, sizeof err) != 0) {
         fprintf(stderr, PROG ": %s\n", err);
@@ -366,6 +385,10 @@ int main(int argc, char **argv)
     node_id = node_given ? (uint8_t)node_arg : sc.node_id;
     if (sil_world_init(&world, &params, sc.start_x_m, sc.start_y_m, sc.start_theta_rad, node_id, err,
                        sizeof err) != 0) {
+        fprintf(stderr, PROG ": %s\n", err);
+        return EXIT_USAGE;
+    }
+    if (key_path != NULL && sil_world_provision(&world, key_path, freshness_path, err, sizeof err) != 0) {
         fprintf(stderr, PROG ": %s\n", err);
         return EXIT_USAGE;
     }

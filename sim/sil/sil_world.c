@@ -3,6 +3,7 @@
  * sil_world.c - plant + real firmware core in 1 ms lockstep, see sil_world.h.
  */
 #include "sil_world.h"
+#include "sil_security.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -57,6 +58,48 @@ static void hal_encoder_read(void *ctx, uint32_t *count_right, uint32_t *count_l
     plant_encoder_counts(&w->plant, count_right, count_left);
 }
 
+static bool hal_freshness_load(void *ctx, uint32_t *reservation)
+{
+    const sil_world_t *w = (const sil_world_t *)ctx;
+    char err[300];
+    if (w->freshness_path == NULL) {
+        return false;
+    }
+    /* sil_world_provision has already refused an unreadable file */
+    return sil_freshness_file_read(w->freshness_path, reservation, err, sizeof err) == 1;
+}
+
+static bool hal_freshness_store(void *ctx, uint32_t reservation)
+{
+    sil_world_t *w = (sil_world_t *)ctx;
+    if (w->freshness_path == NULL) {
+        return true; /* no store: the reservation lives in RAM only */
+    }
+    if (!sil_freshness_file_write(w->freshness_path, reservation)) {
+        return false;
+    }
+    w->freshness_stores++;
+    return true;
+}
+
+int sil_world_provision(sil_world_t *w, const char *key_path, const char *freshness_path,
+                        char *err, size_t err_len)
+{
+    uint8_t key[16];
+    uint32_t stored = 0;
+    if (sil_key_file_read(key_path, key, err, err_len) != 0) {
+        return -1;
+    }
+    if (freshness_path != NULL && sil_freshness_file_read(freshness_path, &stored, err, err_len) < 0) {
+        memset(key, 0, sizeof key);
+        return -1;
+    }
+    w->freshness_path = freshness_path; /* the hooks read it from here on */
+    robot_provision_key(&w->robot, key);
+    memset(key, 0, sizeof key);
+    return 0;
+}
+
 int sil_world_init_config(sil_world_t *w, const plant_params_t *plant, double x_m, double y_m,
                           double theta_rad, const robot_config_t *cfg, char *err, size_t err_len)
 {
@@ -86,6 +129,8 @@ int sil_world_init_config(sil_world_t *w, const plant_params_t *plant, double x_
     w->hal.can_send = hal_can_send;
     w->hal.motor_set_voltage = hal_motor_set_voltage;
     w->hal.encoder_read = hal_encoder_read;
+    w->hal.freshness_load = hal_freshness_load;
+    w->hal.freshness_store = hal_freshness_store;
     if (robot_init(&w->robot, cfg, &w->hal) != 0) {
         snprintf(err, err_len, "robot_init rejected the firmware configuration (node id %u)",
                  (unsigned)cfg->node_id);

@@ -45,6 +45,8 @@ typedef struct {
     uint64_t tx_frames;          /* frames the robot sent */
     uint64_t rx_frames;          /* frames handed to the robot */
     fx_t cmd_volts_r, cmd_volts_l; /* last motor command of the core [V, Q16.16] */
+    const char *freshness_path;  /* --freshness-file, or NULL: no persistent store */
+    uint32_t freshness_stores;   /* reservations written */
 } sil_world_t;
 
 /* One trace row: truth from the plant, estimate and weights from the core. */
@@ -72,6 +74,13 @@ int sil_world_init_config(sil_world_t *w, const plant_params_t *plant, double x_
                           double theta_rad, const robot_config_t *cfg, char *err, size_t err_len);
 
 void sil_world_set_tx(sil_world_t *w, sil_tx_fn fn, void *ctx);
+
+/* Provision the robot's command key (docs/security.md) from key_path, with
+ * the freshness reservation kept in freshness_path (NULL: none, so an old
+ * recording replays after a restart: only for one-shot lockstep runs).
+ * 0, or -1 with a one-line reason in err (bad key file, bad freshness file). */
+int sil_world_provision(sil_world_t *w, const char *key_path, const char *freshness_path,
+                        char *err, size_t err_len);
 
 /* Hand one received frame to the robot (robot_on_can_frame). */
 void sil_world_rx(sil_world_t *w, const can_frame_t *frame);
