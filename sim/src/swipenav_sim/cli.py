@@ -21,7 +21,7 @@ from typing import Sequence
 from .compare import compare_traces
 from .engines import ENGINES, run_engine
 from .errors import SilError, SimInputError
-from .metrics import body_radius_m, compute_metrics
+from .metrics import body_radius_m, command_rejects, compute_metrics
 from .params import DEFAULT_CONFIG_HEADER, DEFAULT_PLANT_FILE, read_plant_file
 from .scenario import Scenario, compile_scenario, final_goal, load_scenario, obstacle_intervals
 
@@ -92,6 +92,10 @@ def _metrics_doc(sc: Scenario, runs: dict, robot_radius: float) -> dict:
         m = compute_metrics(run.trace, obstacle_intervals(sc), final_goal(sc), robot_radius_m=robot_radius)
         doc["engines"][name] = {**m.as_dict(), "sim_s": run.sim_s, "wall_s": run.wall_s,
                                 "trace": str(run.trace_path)}
+        if run.tx_log is not None:  # the SIL's CommandRejects, by reason
+            doc["engines"][name]["rejects"] = command_rejects(run.tx_log, sc.node_id)
+        if run.auth_rejects is not None:  # the reference model's auth rejects (keyed runs)
+            doc["engines"][name]["auth_rejects"] = run.auth_rejects
     if "sil" in runs and "reference" in runs:
         doc["comparison"] = compare_traces(runs["sil"].trace, runs["reference"].trace).as_dict()
     return doc
@@ -111,7 +115,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         sc = load_scenario(args.scenario, keys)
         compiled = compile_scenario(sc, args.out)
         if args.cmd == "compile":
-            print(f"wrote {compiled.conf_path} and {compiled.frames_path}")
+            key = f" (and the key file {compiled.key_path})" if compiled.key_path is not None else ""
+            print(f"wrote {compiled.conf_path} and {compiled.frames_path}{key}")
             return 0
         if args.trace_every < 1:
             raise SimInputError(f"--trace-every {args.trace_every}: expected an integer >= 1")

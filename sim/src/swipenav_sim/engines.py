@@ -9,13 +9,14 @@ import logging
 import os
 import subprocess
 import time
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import SilError, SimInputError
 from .params import DEFAULT_CONFIG_HEADER, DEFAULT_PLANT_FILE, REPO_ROOT, load_plant
 from .reference import FirmwareConfig, RunConfig, simulate
-from .scenario import Compiled, read_conf, read_frames
+from .scenario import Compiled, read_conf, read_frames, read_key_file
 from .trace import Trace, read_trace, write_trace
 
 log = logging.getLogger(__name__)
@@ -41,6 +42,7 @@ class EngineRun:
     trace_path: Path
     wall_s: float
     tx_log: Path | None = None
+    auth_rejects: dict[str, int] | None = None  # the reference model's, by reason (keyed runs)
 
     @property
     def sim_s(self) -> float:
@@ -55,6 +57,8 @@ def run_sil(compiled: Compiled, out_dir: Path, *, plant_file: Path = DEFAULT_PLA
     cmd = [str(exe), "--plant", str(plant_file), "--config", str(compiled.conf_path),
            "--frames", str(compiled.frames_path), "--trace", str(trace_path), "--tx-log", str(tx_path),
            "--trace-every", str(trace_every), "--quiet"]
+    if compiled.key_path is not None:
+        cmd += ["--key", str(compiled.key_path)]
     log.debug("running %s", " ".join(cmd))
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -79,11 +83,14 @@ def run_reference(compiled: Compiled, out_dir: Path, *, plant_file: Path = DEFAU
     cfg = FirmwareConfig.from_header(config_header)
     run = RunConfig.from_conf(conf)
     frames = read_frames(compiled.frames_path)
-    trace = simulate(run, frames, plant, cfg, trace_every=trace_every)
+    key = read_key_file(compiled.key_path) if compiled.key_path is not None else None
+    rejects: Counter[str] = Counter()
+    trace = simulate(run, frames, plant, cfg, trace_every=trace_every, key=key, auth_rejects=rejects)
     trace_path = out_dir / f"trace_{tag}.csv"
     write_trace(trace, trace_path)
     wall = time.perf_counter() - t0
-    return EngineRun("reference", trace, trace_path, wall)
+    return EngineRun("reference", trace, trace_path, wall,
+                     auth_rejects=dict(sorted(rejects.items())) if key is not None else None)
 
 
 def run_engine(engine: str, compiled: Compiled, out_dir: Path, *, plant_file: Path = DEFAULT_PLANT_FILE,

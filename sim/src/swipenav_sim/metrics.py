@@ -22,15 +22,24 @@
   ("goal_in_obstacle", "no_path", "no_progress"), time_unreachable_s: when.
 * final_error_m: distance from the last true position to the goal (the goal
   in force at the end of the run).
+
+``command_rejects(tx_log, node_id)``: the CommandReject frames the robot
+sent (the SIL's --tx-log), counted by reason name of the DBC (bad_length ...
+auth_missing, auth_bad_mac, auth_replayed, auth_stale, auth_store_failed).
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Iterable, Sequence
 
+import can
 import numpy as np
+
+from swipenav_host import protocol
 
 from .scenario import NAV_DEFAULTS, Obstacle, ObstacleInterval, Scenario
 from .trace import STATE_GOAL_REACHED, STATE_UNREACHABLE, Trace
@@ -114,6 +123,19 @@ def compute_metrics(trace: Trace, obstacles: Iterable[Obstacle | ObstacleInterva
                       min_clearance_m=clear, final_error_m=final, robot_radius_m=robot_radius_m,
                       reported_unreachable=bool(len(unreach)), unreachable_reason=reason,
                       time_unreachable_s=t_unreach)
+
+
+def command_rejects(tx_log: str | Path, node_id: int) -> dict[str, int]:
+    """CommandReject frames of node node_id in a candump log, by reason name."""
+    counts: Counter[str] = Counter()
+    for msg in can.LogReader(str(tx_log)):
+        try:
+            d = protocol.decode(msg, decode_choices=True)
+        except protocol.ProtocolError:
+            continue  # not a frame of the DBC's length: not a CommandReject
+        if d is not None and d.node_id == node_id and d.name == "CommandReject":
+            counts[str(d.signals["reason"])] += 1
+    return dict(sorted(counts.items()))
 
 
 def polyline_distance(px: np.ndarray, py: np.ndarray, lx: np.ndarray, ly: np.ndarray) -> np.ndarray:

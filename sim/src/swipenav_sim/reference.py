@@ -48,11 +48,14 @@ Model:
   robust/auto (guide path, bounded repulsion, watchdog and escape, auto's
   w_o) and state unreachable with its reason (braked to 0 rad/s, as
   stopped).
+* Authentication (docs/security.md, coded in reference_auth.py): with a key
+  only authenticated commands reach the command handler.
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -65,6 +68,7 @@ from swipenav_host import protocol
 from .errors import SimInputError
 from .params import DEFAULT_CONFIG_HEADER, HeaderDefines, PlantParams, parse_header_defines
 from . import reference_nav as nav
+from .reference_auth import AuthReceiver
 from .scenario import TimedFrame
 from .trace import (COLUMNS, STATE_FAULT, STATE_GOAL_REACHED, STATE_IDLE, STATE_RUNNING, STATE_STOPPED,
                     STATE_UNREACHABLE, Trace)
@@ -716,10 +720,13 @@ class NavRecord:
 
 
 def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantParams, cfg: FirmwareConfig,
-             trace_every: int = 10, nav_log: list[NavRecord] | None = None) -> Trace:
+             trace_every: int = 10, nav_log: list[NavRecord] | None = None,
+             key: bytes | None = None, auth_rejects: Counter[str] | None = None) -> Trace:
     """Run the reference model; one trace row at t = 0 and then every
     trace_every ticks (and at the last tick). nav_log, when given, gets a
-    NavRecord after every planner step.
+    NavRecord after every planner step. key: the robot is provisioned
+    (reference_auth: only authenticated commands reach the handler);
+    auth_rejects, when given, gets the auth rejects by reason.
 
     Lockstep as the SIL (sim/sil/sil_world.h): step k >= 1 integrates the plant
     over [(k-1) ms, k ms] with the voltages of the previous tick, delivers the
@@ -730,6 +737,7 @@ def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantPa
     plant = Plant(plant_params, x0, y0, th0)
     odo = Odometry(cfg, plant.encoder_counts(), x0, y0, th0)
     robot = RobotModel(cfg, run.node_id)
+    auth = AuthReceiver(key, run.node_id) if key is not None else None
     pi_r = WheelPI(cfg.kp, cfg.ki, cfg.u_max)
     pi_l = WheelPI(cfg.kp, cfg.ki, cfg.u_max)
     n_ticks = int(round(run.duration_s / DT))
@@ -753,7 +761,11 @@ def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantPa
         plant.step(u_r, u_l)
         t = k * DT
         while fi < len(frames) and frames[fi].t <= t + 1e-9:
-            robot.on_frame(frames[fi].frame)
+            frame = frames[fi].frame if auth is None else auth.receive(frames[fi].frame, k)
+            fi += 1
+            if frame is None:
+                continue  # held for its Authenticator, or an auth reject
+            robot.on_frame(frame)
             if robot.reset_requested:
                 robot.reset_requested = False
                 odo.set_pose(0.0, 0.0, 0.0)
@@ -761,9 +773,10 @@ def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantPa
                 robot.pi_reset_requested = False
                 pi_r.reset()
                 pi_l.reset()
-            fi += 1
         # robot tick k: odometry, planner + follower every planner_divider ticks, PI
         robot.time_ms = k
+        if auth is not None:
+            auth.tick(k)
         odo.update(plant.encoder_counts())
         robot.sense_tick(k % cfg.planner_divider, odo.x, odo.y)
         if k % cfg.planner_divider == 0:
@@ -801,4 +814,6 @@ def simulate(run: RunConfig, frames: Sequence[TimedFrame], plant_params: PlantPa
             rows.append(row(t))
         if last:
             break
+    if auth is not None and auth_rejects is not None:
+        auth_rejects.update(auth.rejects)
     return Trace(np.array(rows, dtype=np.float64).reshape(-1, len(COLUMNS)))

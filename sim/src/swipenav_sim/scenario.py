@@ -87,11 +87,44 @@ cross-checks the robot makes on SetNavParams (clearance_margin <=
 clearance_target, w_o_min <= w_o_max after the change) are made here too,
 against the firmware defaults, the [robot] table and the nav events before
 (a Command reset is not assumed to restore them).
+
+Authentication (docs/security.md). With a [security] key the compiler
+writes the key file OUT/robot.key (mode 0600) that provisions the SIL robot
+and signs every command frame it emits (setup frames, timeline commands,
+heartbeats, and raw ``frame`` events whose id is a command 1..7 of the
+scenario's node): the command, then at the same time stamp its
+Authenticator (id 8) with freshness 1, 2, 3, ... in emission order (the order
+of frames.log). A timeline event may add ``auth``::
+
+    timeline = [
+      {t = 1.0, w_o = 0.2, auth = "forged"},
+      {t = 2.0, goal = [1, 1], auth = "missing"},
+      {t = 3.0, auth = "replay"},
+    ]
+
+    [security]                 # provisions the SIL robot with this AES-128 key
+    key = "000102030405060708090a0b0c0d0e0f"   # 32 hex digits, the 16 key bytes
+
+* ``"forged"``: the Authenticator carries the next freshness value and the
+  true MAC with every bit inverted (only the MAC is wrong; the value is not
+  used up, the next genuine command gets it);
+* ``"missing"``: the command goes without an Authenticator;
+* ``"replay"``: resends the last genuinely signed command and its
+  Authenticator byte for byte (a setup frame if no timeline command came
+  before). A replay event has no action of its own: ``{t = T, auth =
+  "replay"}``, any other key is refused.
+
+The robot rejects all three (auth_bad_mac, auth_missing, auth_replayed) and
+changes nothing, so final_goal, obstacle_intervals and the nav cross-checks
+skip them. ``auth`` without a [security] key is refused (an open robot has
+nothing to check), as is ``auth`` on a raw frame that is not a command of
+this node (it is never signed).
 """
 
 from __future__ import annotations
 
 import math
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -118,13 +151,19 @@ MODELS = ("shape", "circumscribed_circle")
 _TOP_KEYS = {
     "name", "description", "duration_s", "node_id", "stop_at_goal", "settle_s",
     "follow_mode", "autostart", "start", "goal", "weights", "robot", "plant", "obstacles", "timeline",
+    "security",
 }
+AUTH_MODES = ("forged", "missing", "replay")
+KEY_FILE = "robot.key"
+# The authentic PDUs of docs/security.md (host -> robot commands), by DBC name.
+AUTHENTICATED = ("SetWeights", "SetGoal", "ObstacleSet", "ObstacleRemove", "Command", "Heartbeat", "SetNavParams")
 NAV_KEYS = ("body_radius", "clearance_margin", "clearance_target", "w_o_min", "w_o_max")
 # The firmware's defaults (docs/navigation.md section 1, robot_config.h).
 NAV_DEFAULTS: dict[str, float] = {"body_radius": 0.20, "clearance_margin": 0.05, "clearance_target": 0.10,
                                   "w_o_min": 0.2, "w_o_max": 5.0}
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 _RAW_FRAME_RE = re.compile(r"^([0-9A-Fa-f]{1,3})#((?:[0-9A-Fa-f]{2}){0,8})$")
+_KEY_RE = re.compile(r"^[0-9A-Fa-f]{32}$")
 
 
 @dataclass(frozen=True)
@@ -192,11 +231,18 @@ class NavParams:
 @dataclass(frozen=True)
 class Event:
     """One timeline entry: kind is weights, nav, goal, command, obstacle,
-    remove_obstacle, heartbeat or frame; data holds the kind's values."""
+    remove_obstacle, heartbeat, frame or replay; data holds the kind's
+    values; auth is None (signed when a key is given) or one of AUTH_MODES."""
 
     t: float
     kind: str
     data: Mapping[str, Any]
+    auth: str | None = None
+
+    @property
+    def applies(self) -> bool:
+        """False for the events a keyed robot rejects (forged, missing, replay)."""
+        return self.auth is None
 
 
 @dataclass(frozen=True)
@@ -218,6 +264,7 @@ class Scenario:
     obstacles: tuple[Obstacle, ...]
     timeline: tuple[Event, ...] = field(default_factory=tuple)
     robot: NavParams = field(default_factory=NavParams)
+    key: bytes | None = None  # [security] key: the robot is provisioned, frames are signed
 
 
 # ---------------------------------------------------------------- validation
@@ -396,11 +443,62 @@ _EVENT_KINDS = {
 }
 
 
-def _event(v: _V, raw: Any, key: str, duration_s: float, nav_in_force: dict[str, float]) -> Event:
-    allowed = ["t", *(_EVENT_KINDS), "follow_mode"]
+def _security(v: _V, raw: Any) -> bytes:
+    if not isinstance(raw, dict):  # not echoed: it may be the key itself
+        raise v.fail("security", f"a {type(raw).__name__} is not a table, expected [security] with "
+                                 'key = "32 hex digits"')
+    t = v.table(raw, "security", ["key"], ["key"])
+    k = t["key"]
+    # The key is a secret: the messages say what is wrong, never echo it.
+    if not isinstance(k, str):
+        raise v.fail("security.key", f"a {type(k).__name__} is not a key, expected a string of 32 hex digits "
+                                     "(the 16 key bytes, e.g. the content of a robotctl keygen file)")
+    if not _KEY_RE.match(k):
+        what = f"{len(k)} characters" if len(k) != 32 else "a character that is not a hex digit"
+        raise v.fail("security.key", f"the key has {what}, expected exactly 32 hex digits (the 16 key bytes, "
+                                     "e.g. the content of a robotctl keygen file)")
+    return bytes.fromhex(k)
+
+
+def _event(v: _V, raw: Any, key: str, duration_s: float, nav_in_force: dict[str, float],
+           sec_key: bytes | None = None, node_id: int = DEFAULT_NODE_ID) -> Event:
+    allowed = ["t", *(_EVENT_KINDS), "follow_mode", "auth"]
     t = v.table(raw, key, allowed, ["t"])
     time = v.number(t["t"], f"{key}.t", 0.0, duration_s, unit="s")
     kinds = {_EVENT_KINDS[k] for k in t if k in _EVENT_KINDS}
+    auth = None
+    if "auth" in t:
+        if sec_key is None:
+            raise v.fail(f"{key}.auth", 'not allowed without a [security] key (an open robot checks no MAC), '
+                                        'expected [security] key = "32 hex digits" or no auth')
+        auth = v.choice(t["auth"], f"{key}.auth", AUTH_MODES)
+    if auth == "replay":
+        extra = sorted(k for k in t if k not in ("t", "auth"))
+        if extra:
+            raise v.fail(key, f'auth = "replay" resends the last signed command as it was and takes no action '
+                              f'of its own, expected {{t = T, auth = "replay"}} without {", ".join(extra)}')
+        return Event(time, "replay", {}, auth)
+    ev = _event_action(v, t, key, time, kinds, nav_in_force if auth is None else dict(nav_in_force))
+    if auth is not None and ev.kind == "frame" and not _signed_raw(ev.data["id"], node_id):
+        raise v.fail(f"{key}.auth", f"frame {ev.data['id']:03X}# is not a command (ids 1..7) of node {node_id}, "
+                                    "so it is never signed, expected no auth")
+    return Event(ev.t, ev.kind, ev.data, auth)
+
+
+def _signed_raw(can_id: int, node_id: int) -> bool:
+    """A raw frame is signed when it is a command (authentic PDU) of the node."""
+    node, cmd = protocol.split_can_id(can_id)
+    return node == node_id and cmd in _authenticated_ids()
+
+
+def _authenticated_ids() -> frozenset[int]:
+    return frozenset(protocol.message(n).frame_id for n in AUTHENTICATED)
+
+
+def _event_action(v: _V, t: dict[str, Any], key: str, time: float, kinds: set[str],
+                  nav_in_force: dict[str, float]) -> Event:
+    """The event's own action (a rejected event checks nav against a copy:
+    the robot's parameters do not change)."""
     if len(kinds) != 1:
         what = "no action" if not kinds else "more than one action (" + ", ".join(sorted(kinds)) + ")"
         raise v.fail(key, f"{what}, expected t plus exactly one of: w_o and/or w_g, nav, goal, command, "
@@ -517,23 +615,26 @@ def parse_scenario(doc: Mapping[str, Any], source: str,
     for i, ro in enumerate(raw_obst):
         obstacles.append(_obstacle(v, ro, f"obstacles[{i}]", with_index=False)[1])
 
+    sec_key = _security(v, doc["security"]) if "security" in doc else None
+
     raw_tl = doc.get("timeline", [])
     if not isinstance(raw_tl, list):
         raise v.fail("timeline", "not a list, expected timeline = [{t = T, ...}, ...]")
     # Sorted before validation so the nav cross-checks see the robot's order.
     order = sorted(range(len(raw_tl)), key=lambda i: _event_time(v, raw_tl[i], f"timeline[{i}]", duration))
-    by_index = {i: _event(v, raw_tl[i], f"timeline[{i}]", duration, nav_in_force) for i in order}
+    by_index = {i: _event(v, raw_tl[i], f"timeline[{i}]", duration, nav_in_force, sec_key, node_id)
+                for i in order}
     events = [by_index[i] for i in order]  # stable: equal times keep file order
 
     return Scenario(source=source, name=name, description=description, duration_s=duration,
                     node_id=node_id, stop_at_goal=stop_at_goal, settle_s=settle,
                     follow_mode=follow_mode, autostart=autostart, start=start, goal=goal,
                     w_g=w_g, w_o=w_o, plant=plant, obstacles=tuple(obstacles), timeline=tuple(events),
-                    robot=robot)
+                    robot=robot, key=sec_key)
 
 
 def _event_time(v: _V, raw: Any, key: str, duration_s: float) -> float:
-    t = v.table(raw, key, ["t", *(_EVENT_KINDS), "follow_mode"], ["t"])
+    t = v.table(raw, key, ["t", *(_EVENT_KINDS), "follow_mode", "auth"], ["t"])
     return v.number(t["t"], f"{key}.t", 0.0, duration_s, unit="s")
 
 
@@ -571,7 +672,8 @@ class ObstacleInterval:
 def obstacle_intervals(sc: Scenario) -> list[ObstacleInterval]:
     """Which obstacle is where when: the setup table, then the timeline's
     obstacle / remove_obstacle events (an ObstacleSet overwrites its index).
-    Removing an empty entry is rejected by the robot and changes nothing."""
+    Removing an empty entry is rejected by the robot and changes nothing,
+    as do forged, missing and replayed events."""
     open_: dict[int, tuple[Obstacle, float]] = {i: (ob, 0.0) for i, ob in enumerate(sc.obstacles)}
     out: list[ObstacleInterval] = []
 
@@ -582,6 +684,8 @@ def obstacle_intervals(sc: Scenario) -> list[ObstacleInterval]:
                 out.append(ObstacleInterval(ob, index, t0, t))
 
     for ev in sc.timeline:
+        if not ev.applies:
+            continue  # rejected by the keyed robot
         if ev.kind == "obstacle":
             close(ev.data["index"], ev.t)
             open_[ev.data["index"]] = (ev.data["obstacle"], ev.t)
@@ -598,7 +702,7 @@ def final_goal(sc: Scenario) -> tuple[float, float]:
     """The goal in force at the end of the run."""
     goal = sc.goal
     for ev in sc.timeline:
-        if ev.kind == "goal":
+        if ev.kind == "goal" and ev.applies:
             goal = ev.data["x_y"]
     return goal
 
@@ -612,13 +716,22 @@ class TimedFrame:
 
 
 def scenario_frames(sc: Scenario) -> list[TimedFrame]:
-    """Every frame the operator sends during the run, in time order."""
+    """Every frame the operator sends during the run, in time order; with a
+    key every command is followed by its Authenticator (module docstring)."""
     enc = protocol.encode
     n = sc.node_id
     out: list[TimedFrame] = []
+    signer = _Signer(sc.key, n) if sc.key is not None else None
 
-    def add(t: float, name: str, signals: Mapping[str, Any]) -> None:
-        out.append(TimedFrame(t, enc(n, name, signals, timestamp=t)))
+    def send(t: float, frame: can.Message, auth: str | None = None) -> None:
+        out.append(TimedFrame(t, frame))
+        if signer is not None and _signed_raw(frame.arbitration_id, n):
+            a = signer.authenticator(t, frame, auth)
+            if a is not None:
+                out.append(TimedFrame(t, a))
+
+    def add(t: float, name: str, signals: Mapping[str, Any], auth: str | None = None) -> None:
+        send(t, enc(n, name, signals, timestamp=t), auth)
 
     if sc.w_o is not None or sc.w_g is not None:
         add(0.0, "SetWeights", _weight_signals(sc.w_o, sc.w_g))
@@ -630,27 +743,62 @@ def scenario_frames(sc: Scenario) -> list[TimedFrame]:
     if sc.autostart:
         add(0.0, "Command", {"command": COMMANDS["start"], "follow_mode": FOLLOW_MODES[sc.follow_mode]})
     for ev in sc.timeline:
-        d = ev.data
+        d, a = ev.data, ev.auth
         if ev.kind == "weights":
-            add(ev.t, "SetWeights", _weight_signals(d["w_o"], d["w_g"]))
+            add(ev.t, "SetWeights", _weight_signals(d["w_o"], d["w_g"]), a)
         elif ev.kind == "nav":
-            add(ev.t, "SetNavParams", d["nav"].signals())
+            add(ev.t, "SetNavParams", d["nav"].signals(), a)
         elif ev.kind == "goal":
-            add(ev.t, "SetGoal", {"goal_x": d["x_y"][0], "goal_y": d["x_y"][1]})
+            add(ev.t, "SetGoal", {"goal_x": d["x_y"][0], "goal_y": d["x_y"][1]}, a)
         elif ev.kind == "command":
-            add(ev.t, "Command", {"command": d["command"], "follow_mode": d["follow_mode"]})
+            add(ev.t, "Command", {"command": d["command"], "follow_mode": d["follow_mode"]}, a)
         elif ev.kind == "obstacle":
-            add(ev.t, "ObstacleSet", d["obstacle"].signals(d["index"]))
+            add(ev.t, "ObstacleSet", d["obstacle"].signals(d["index"]), a)
         elif ev.kind == "remove_obstacle":
-            add(ev.t, "ObstacleRemove", {"index": d["index"], "all": d["all"]})
+            add(ev.t, "ObstacleRemove", {"index": d["index"], "all": d["all"]}, a)
         elif ev.kind == "heartbeat":
-            add(ev.t, "Heartbeat", {"counter": d["counter"]})
+            add(ev.t, "Heartbeat", {"counter": d["counter"]}, a)
         elif ev.kind == "frame":
-            out.append(TimedFrame(ev.t, can.Message(arbitration_id=d["id"], data=d["data"],
-                                                    is_extended_id=False, timestamp=ev.t)))
+            send(ev.t, can.Message(arbitration_id=d["id"], data=d["data"], is_extended_id=False, timestamp=ev.t), a)
+        elif ev.kind == "replay" and signer is not None:
+            out += signer.replay(ev.t)
         else:  # pragma: no cover - parse_scenario only makes the kinds above
             raise AssertionError(ev.kind)
     return out
+
+
+class _Signer:
+    """The host side of docs/security.md for one run: freshness 1, 2, ...
+    per genuinely signed command, in emission order."""
+
+    def __init__(self, key: bytes, node_id: int) -> None:
+        from swipenav_host import secoc  # needed only with a key
+
+        self._data = secoc.authenticator_data
+        self.key, self.node_id = key, node_id
+        self.freshness = 0
+        self.last: tuple[can.Message, can.Message] | None = None
+        self.can_id = protocol.can_id(node_id, protocol.message("Authenticator").frame_id)
+
+    def authenticator(self, t: float, frame: can.Message, auth: str | None) -> can.Message | None:
+        if auth == "missing":
+            return None
+        f = self.freshness + 1
+        _node, cmd = protocol.split_can_id(frame.arbitration_id)
+        data = bytes(self._data(self.key, self.node_id, cmd, bytes(frame.data), f))
+        if auth == "forged":
+            data = data[:4] + bytes(b ^ 0xFF for b in data[4:])  # the MAC bytes, every bit flipped
+        msg = can.Message(arbitration_id=self.can_id, data=data, is_extended_id=False, timestamp=t)
+        if auth is None:
+            self.freshness = f
+            self.last = (frame, msg)
+        return msg
+
+    def replay(self, t: float) -> list[TimedFrame]:
+        # SetGoal is always sent at t = 0, so there is always a pair to replay
+        assert self.last is not None
+        return [TimedFrame(t, can.Message(arbitration_id=m.arbitration_id, data=bytes(m.data),
+                                          is_extended_id=False, timestamp=t)) for m in self.last]
 
 
 def _weight_signals(w_o: float | None, w_g: float | None) -> dict[str, float | int]:
@@ -684,10 +832,12 @@ def conf_lines(sc: Scenario) -> list[str]:
 class Compiled:
     conf_path: Path
     frames_path: Path
+    key_path: Path | None = None  # the robot's key file (a [security] key), for --key
 
 
 def compile_scenario(sc: Scenario, out_dir: str | Path) -> Compiled:
-    """Write OUT/scenario.conf and OUT/frames.log."""
+    """Write OUT/scenario.conf and OUT/frames.log, and with a [security] key
+    OUT/robot.key (mode 0600, as the SIL and robotctl require)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     conf = out / "scenario.conf"
@@ -695,7 +845,35 @@ def compile_scenario(sc: Scenario, out_dir: str | Path) -> Compiled:
     conf.write_text("\n".join(conf_lines(sc)) + "\n", encoding="ascii")
     frames.write_text("".join(format_candump_line(tf.t, tf.frame) + "\n" for tf in scenario_frames(sc)),
                       encoding="ascii")
-    return Compiled(conf, frames)
+    key_path = None
+    if sc.key is not None:
+        key_path = out / KEY_FILE
+        write_key_file(key_path, sc.key)
+    else:
+        # a stale key file from an earlier keyed compile must not provision this run
+        (out / KEY_FILE).unlink(missing_ok=True)
+    return Compiled(conf, frames, key_path)
+
+
+def write_key_file(path: Path, key: bytes) -> None:
+    """The key file of docs/security.md: 32 hex digits and a newline, mode
+    0600 (created so; an existing file is narrowed to 0600 before writing)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    try:
+        os.fchmod(fd, 0o600)
+        os.write(fd, key.hex().encode("ascii") + b"\n")
+    finally:
+        os.close(fd)
+
+
+def read_key_file(path: str | Path) -> bytes:
+    """The 16 key bytes of a key file (32 hex digits and a newline)."""
+    p = Path(path)
+    text = p.read_text(encoding="ascii", errors="replace")
+    s = text[:-1] if text.endswith("\n") else text
+    if not _KEY_RE.match(s) or not text.endswith("\n"):
+        raise ScenarioError(str(p), "key", "not a key file, expected 32 hex digits and a newline")
+    return bytes.fromhex(s)
 
 
 # ---------------------------------------------------------------- reading back

@@ -1,0 +1,313 @@
+# SPDX-License-Identifier: MIT
+"""Scenario files with a [security] key (docs/security.md): the compiler
+signs every command it emits (each followed by its Authenticator, freshness
+1, 2, ... in emission order; checked here with cantools and cryptography's
+CMAC, independently of swipenav_host.secoc), writes the key file 0600 and
+turns auth = "forged" / "missing" / "replay" into exactly those frames; bad
+keys and auth values are refused with one line and exit 2. Through the SIL:
+authentication does not change the physics, and every forged, unsigned or
+replayed command is rejected with its reason and changes nothing."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import os
+import stat
+from pathlib import Path
+from typing import Any
+
+import can
+import numpy as np
+import pytest
+from cryptography.hazmat.primitives.ciphers import algorithms
+from cryptography.hazmat.primitives.cmac import CMAC
+
+from swipenav_host import protocol
+from swipenav_sim import scenario as S
+from swipenav_sim.cli import main as cli_main
+from swipenav_sim.compare import compare_traces
+from swipenav_sim.engines import run_reference, run_sil
+from swipenav_sim.errors import ScenarioError
+from swipenav_sim.metrics import command_rejects
+from swipenav_sim.reference_auth import AuthReceiver, rebuild_freshness
+
+KEY_HEX = "000102030405060708090a0b0c0d0e0f"
+KEY = bytes.fromhex(KEY_HEX)
+NODE = 3
+COMMAND_IDS = {1, 2, 3, 4, 5, 6, 7}
+AUTH_ID = 8
+
+DOC: dict[str, Any] = {
+    "name": "sec",
+    "duration_s": 3.0,
+    "node_id": NODE,
+    "goal": {"x": 1.0, "y": 0.0},
+    "weights": {"w_o": 1.5},
+    "robot": {"body_radius": 0.1},
+    "obstacles": [{"shape": "circle", "x": 0.5, "y": 0.6, "radius": 0.1}],
+    "security": {"key": KEY_HEX},
+    "timeline": [
+        {"t": 0.2, "w_o": 0.5},
+        {"t": 0.3, "goal": [1.0, 0.2]},
+        {"t": 0.4, "heartbeat": 9},
+        {"t": 0.5, "nav": {"clearance_target": 0.2}},
+        {"t": 0.6, "obstacle": {"index": 4, "shape": "box", "x": 2, "y": 2, "half_x": 0.1, "half_y": 0.1}},
+        {"t": 0.7, "remove_obstacle": 4},
+        {"t": 0.8, "command": "stop"},
+        {"t": 0.9, "frame": "061#0102"},   # node 3's SetWeights, 2 bytes: signed, the robot says bad_length
+        {"t": 1.0, "frame": "041#0102"},   # node 2's: not ours, never signed
+        {"t": 1.1, "command": "start"},
+    ],
+}
+
+
+def doc_with(**changes: Any) -> dict[str, Any]:
+    d = copy.deepcopy(DOC)
+    d.update(changes)
+    return d
+
+
+def parse(doc: dict[str, Any]) -> S.Scenario:
+    return S.parse_scenario(doc, "sec.toml")
+
+
+def expected_mac(node: int, cmd: int, data: bytes, freshness: int) -> bytes:
+    """docs/security.md: T[0..3] of AES-CMAC over node || id || dlc || data || F (big-endian)."""
+    c = CMAC(algorithms.AES(KEY))
+    c.update(bytes([node, cmd, len(data)]) + data + freshness.to_bytes(4, "big"))
+    return c.finalize()[:4]
+
+
+def frames_of(sc: S.Scenario, tmp: Path) -> list[S.TimedFrame]:
+    """What the compiler wrote, read back from the candump file."""
+    return S.read_frames(S.compile_scenario(sc, tmp).frames_path)
+
+
+def authenticator(frame: can.Message) -> dict[str, int]:
+    db = protocol.database_for_node(NODE)
+    return dict(db.decode_message(frame.arbitration_id, bytes(frame.data), decode_choices=False))
+
+
+def pairs(frames: list[S.TimedFrame]) -> list[tuple[S.TimedFrame, S.TimedFrame | None]]:
+    """(command of NODE, its Authenticator or None), plus the other frames with None."""
+    out: list[tuple[S.TimedFrame, S.TimedFrame | None]] = []
+    i = 0
+    while i < len(frames):
+        f = frames[i]
+        nxt = frames[i + 1] if i + 1 < len(frames) else None
+        if nxt is not None and protocol.split_can_id(nxt.frame.arbitration_id) == (NODE, AUTH_ID):
+            out.append((f, nxt))
+            i += 2
+        else:
+            out.append((f, None))
+            i += 1
+    return out
+
+
+# ---------------------------------------------------------------- validation
+
+BAD = [
+    # (security table or None, timeline, key named in the message, text in the message)
+    ({"key": KEY_HEX[:-2]}, [], "security.key", "30 characters, expected exactly 32 hex digits"),
+    ({"key": KEY_HEX + "00"}, [], "security.key", "34 characters"),
+    ({"key": "g" + KEY_HEX[1:]}, [], "security.key", "not a hex digit"),
+    ({"key": " " + KEY_HEX[1:]}, [], "security.key", "not a hex digit"),
+    ({"key": 12345}, [], "security.key", "a int is not a key"),
+    ({"key": KEY_HEX, "key_file": "k"}, [], "security.key_file", "unknown key"),
+    ({}, [], "security.key", "missing"),
+    (KEY_HEX, [], "security", "not a table"),
+    (None, [{"t": 1.0, "w_o": 0.2, "auth": "forged"}], "timeline[0].auth", "not allowed without a [security] key"),
+    ({"key": KEY_HEX}, [{"t": 1.0, "w_o": 0.2, "auth": "bogus"}], "timeline[0].auth",
+     'expected "forged" or "missing" or "replay"'),
+    ({"key": KEY_HEX}, [{"t": 1.0, "w_o": 0.2, "auth": True}], "timeline[0].auth", "not a string"),
+    ({"key": KEY_HEX}, [{"t": 1.0, "w_o": 0.2, "auth": "replay"}], "timeline[0]",
+     'takes no action of its own, expected {t = T, auth = "replay"} without w_o'),
+    ({"key": KEY_HEX}, [{"t": 1.0, "auth": "forged"}], "timeline[0]", "no action"),
+    ({"key": KEY_HEX}, [{"t": 1.0, "frame": "041#01", "auth": "forged"}], "timeline[0].auth",
+     "not a command (ids 1..7) of node 1"),
+    ({"key": KEY_HEX}, [{"t": 1.0, "frame": "028#0011223344556677", "auth": "missing"}], "timeline[0].auth",
+     "never signed"),
+]
+
+
+@pytest.mark.parametrize("security, timeline, key, text", BAD)
+def test_bad_security_and_auth_values_are_refused_naming_the_key(security: Any, timeline: list, key: str,
+                                                                 text: str) -> None:
+    doc: dict[str, Any] = {"name": "x", "duration_s": 2.0, "goal": [1.0, 0.0], "timeline": timeline}
+    if security is not None:
+        doc["security"] = security
+    with pytest.raises(ScenarioError) as ei:
+        parse(doc)
+    assert ei.value.key == key
+    assert text in ei.value.problem
+    assert "\n" not in str(ei.value)
+    assert KEY_HEX[4:-4] not in str(ei.value)  # the key is a secret: never echoed
+
+
+@pytest.mark.parametrize("security, timeline, key, text", [BAD[0], BAD[2], BAD[8], BAD[9], BAD[11]])
+def test_the_command_line_refuses_them_with_one_line_and_exit_2(security: Any, timeline: list, key: str, text: str,
+                                                                tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    lines = ['name = "x"', "duration_s = 2.0", "goal = [1.0, 0.0]",
+             "timeline = [" + ", ".join(_toml_inline(e) for e in timeline) + "]"]
+    if isinstance(security, dict):
+        lines += ["[security]"] + [f"{k} = {_toml_value(v)}" for k, v in security.items()]
+    path = tmp_path / "s.toml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    assert cli_main(["compile", str(path), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"swipenav-scenario: {path}: {key}: "), err
+    assert text in err
+    assert not (tmp_path / "out").exists()
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
+    return repr(v)
+
+
+def _toml_inline(d: dict[str, Any]) -> str:
+    return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in d.items()) + "}"
+
+
+def test_auth_values_are_accepted_with_a_key() -> None:
+    sc = parse(doc_with(timeline=[{"t": 0.5, "w_o": 0.2, "auth": "forged"}, {"t": 0.6, "goal": [2, 0], "auth": "missing"},
+                                  {"t": 0.7, "auth": "replay"}, {"t": 0.8, "frame": "061#0102", "auth": "forged"}]))
+    assert [(e.kind, e.auth) for e in sc.timeline] == [("weights", "forged"), ("goal", "missing"), ("replay", "replay"),
+                                                      ("frame", "forged")]
+    assert sc.key == KEY
+
+
+def test_the_documented_authentication_example_is_valid() -> None:
+    import textwrap
+    import tomllib
+    block = (S.__doc__ or "").split("A timeline event may add ``auth``::", 1)[1].split("\n* ", 1)[0]
+    example = tomllib.loads('name = "doc"\nduration_s = 5.0\ngoal = [1.0, 0.0]\n' + textwrap.dedent(block))
+    sc = parse(example)
+    assert [e.auth for e in sc.timeline] == ["forged", "missing", "replay"] and sc.key is not None
+
+
+# ---------------------------------------------------------------- compiler
+
+def test_every_command_is_followed_by_its_authenticator_with_freshness_1_2_3(tmp_path: Path) -> None:
+    frames = frames_of(parse(DOC), tmp_path)
+    got = pairs(frames)
+    signed = [(c, a) for c, a in got if a is not None]
+    unsigned = [c for c, a in got if a is None]
+    # setup: SetWeights, SetNavParams, ObstacleSet, SetGoal, Command start; then the 10 events but node 2's frame
+    assert len(signed) == 5 + 9
+    assert [protocol.split_can_id(c.frame.arbitration_id) for c in unsigned] == [(2, 1)]
+    for n, (cmd, auth) in enumerate(signed, start=1):
+        node, cmd_id = protocol.split_can_id(cmd.frame.arbitration_id)
+        assert node == NODE and cmd_id in COMMAND_IDS
+        assert auth.t == cmd.t and len(auth.frame.data) == 8
+        sig = authenticator(auth.frame)
+        assert sig["auth_id"] == cmd_id and sig["reserved"] == 0
+        assert sig["freshness"] == n  # 1, 2, 3, ... in emission order
+        assert bytes(auth.frame.data[4:8]) == expected_mac(NODE, cmd_id, bytes(cmd.frame.data), n)
+    # the emission order is the candump's time order
+    assert [f.t for f in frames] == sorted(f.t for f in frames)
+
+
+def test_the_keyed_frames_are_the_open_frames_plus_authenticators(tmp_path: Path) -> None:
+    keyed = frames_of(parse(DOC), tmp_path / "k")
+    open_doc = doc_with()
+    del open_doc["security"]
+    plain = frames_of(parse(open_doc), tmp_path / "o")
+    strip = [(f.t, f.frame.arbitration_id, bytes(f.frame.data)) for f in keyed
+             if protocol.split_can_id(f.frame.arbitration_id) != (NODE, AUTH_ID)]
+    assert strip == [(f.t, f.frame.arbitration_id, bytes(f.frame.data)) for f in plain]
+    assert not (tmp_path / "o" / S.KEY_FILE).exists()
+
+
+def test_the_key_file_is_written_with_mode_0600_and_removed_for_an_open_run(tmp_path: Path) -> None:
+    (tmp_path / S.KEY_FILE).write_text("stale\n")
+    os.chmod(tmp_path / S.KEY_FILE, 0o644)
+    compiled = S.compile_scenario(parse(DOC), tmp_path)
+    assert compiled.key_path == tmp_path / S.KEY_FILE
+    assert stat.S_IMODE(compiled.key_path.stat().st_mode) == 0o600
+    assert compiled.key_path.read_text() == KEY_HEX + "\n"
+    assert S.read_key_file(compiled.key_path) == KEY
+    open_doc = doc_with()
+    del open_doc["security"]
+    assert S.compile_scenario(parse(open_doc), tmp_path).key_path is None
+    assert not (tmp_path / S.KEY_FILE).exists()  # an earlier key must not provision an open run
+
+
+def test_forged_missing_and_replay_are_the_frames_they_say(tmp_path: Path) -> None:
+    # setup: SetWeights F = 1, SetNavParams F = 2, SetGoal F = 3 (no obstacles, no autostart)
+    doc = doc_with(autostart=False, weights={"w_o": 1.5}, robot={"body_radius": 0.1}, obstacles=[], timeline=[
+        {"t": 0.2, "w_o": 0.5},                       # genuine, F = 4
+        {"t": 0.3, "w_o": 0.2, "auth": "forged"},     # F = 5 with a wrong MAC (not used up)
+        {"t": 0.4, "goal": [3, 0], "auth": "missing"},
+        {"t": 0.5, "auth": "replay"},                 # the t = 0.2 pair again
+        {"t": 0.6, "command": "start"},               # genuine, F = 5
+        {"t": 0.7, "auth": "replay"},                 # the start again
+        {"t": 0.8, "auth": "replay"},                 # and again
+    ])
+    got = pairs(frames_of(parse(doc), tmp_path))
+    raw = [(round(c.t, 3), bytes(c.frame.data), None if a is None else bytes(a.frame.data)) for c, a in got]
+    assert len(raw) == 10
+    setw = raw[3]
+    assert setw[0] == 0.2 and authenticator(got[3][1].frame)["freshness"] == 4
+    t, data, auth = raw[4]
+    assert t == 0.3 and auth is not None
+    assert auth[:4] == bytes([1, 5, 0, 0])  # SetWeights, F = 5: only the MAC is wrong
+    good = expected_mac(NODE, 1, data, 5)
+    assert bytes(a ^ b for a, b in zip(auth[4:], good)) == b"\xff\xff\xff\xff"
+    assert raw[5][0] == 0.4 and raw[5][2] is None  # the unsigned SetGoal
+    assert raw[6] == (0.5, setw[1], setw[2])       # byte for byte the last genuine pair
+    start = raw[7]
+    assert start[0] == 0.6 and authenticator(got[7][1].frame)["freshness"] == 5
+    assert raw[8] == (0.7, start[1], start[2]) and raw[9] == (0.8, start[1], start[2])
+
+
+def test_rejected_events_do_not_move_the_goal_or_the_obstacle_table() -> None:
+    sc = parse(doc_with(timeline=[
+        {"t": 0.5, "goal": [2.0, 0.0], "auth": "forged"},
+        {"t": 0.6, "obstacle": {"index": 7, "shape": "circle", "x": 2, "y": 2, "radius": 0.1}, "auth": "missing"},
+        {"t": 0.7, "remove_obstacle": 0, "auth": "forged"},
+        # clearance_margin 0.3 would exceed a forged target of 0.2, but the forged one never applied
+        {"t": 0.8, "nav": {"clearance_target": 0.2}, "auth": "forged"},
+        {"t": 0.9, "nav": {"clearance_margin": 0.09}},
+    ]))
+    assert S.final_goal(sc) == (1.0, 0.0)
+    assert [(o.index, o.t_from, o.t_to) for o in S.obstacle_intervals(sc)] == [(0, 0.0, math.inf)]
+    # the nav cross-check counts only what the robot applies: a genuine target 0.2 allows a margin
+    # of 0.15, an unsigned one leaves the default 0.1 in force
+    parse(doc_with(timeline=[{"t": 0.8, "nav": {"clearance_target": 0.2}},
+                             {"t": 0.9, "nav": {"clearance_margin": 0.15}}]))
+    with pytest.raises(ScenarioError, match="clearance_margin 0.15 m would exceed clearance_target 0.1 m"):
+        parse(doc_with(timeline=[{"t": 0.8, "nav": {"clearance_target": 0.2}, "auth": "missing"},
+                                 {"t": 0.9, "nav": {"clearance_margin": 0.15}}]))
+
+
+# ---------------------------------------------------------------- the reference model's receiver
+
+def test_freshness_is_rebuilt_within_half_the_24_bit_window() -> None:
+    assert rebuild_freshness(1, 0) == 1
+    assert rebuild_freshness(0x000005, 0x00FFFFF0) == 0x01000005    # wrapped low bits
+    assert rebuild_freshness(0xFFFFF0, 0x01000005) == 0x00FFFFF0    # an older value
+    assert rebuild_freshness(0x800000, 0) == 0x800000                # last + 2^23 still ahead
+    assert rebuild_freshness(0x800001, 0) == 0x800001 - (1 << 24)    # beyond: behind (negative: bad_mac)
+
+
+def test_the_reference_receiver_passes_only_fresh_verified_commands(tmp_path: Path) -> None:
+    doc = doc_with(autostart=False, obstacles=[], robot={"body_radius": 0.1}, timeline=[
+        {"t": 0.2, "w_o": 0.2, "auth": "forged"}, {"t": 0.3, "goal": [3, 0], "auth": "missing"},
+        {"t": 0.4, "auth": "replay"}, {"t": 0.5, "w_o": 0.7}])
+    rx = AuthReceiver(KEY, NODE)
+    passed = []
+    for k, tf in enumerate(frames_of(parse(doc), tmp_path)):
+        f = rx.receive(tf.frame, k)
+        rx.tick(k)
+        if f is not None:
+            passed.append(protocol.decode(f).name)
+    assert passed == ["SetWeights", "SetNavParams", "SetGoal", "SetWeights"]
+    assert dict(rx.rejects) == {"auth_bad_mac": 1, "auth_missing": 1, "auth_replayed": 1}
+    assert rx.last == 4
