@@ -696,8 +696,8 @@ def main(argv: list[str] | None = None, *, bus_factory: Callable[..., can.BusABC
     try:
         if args.cmd == "keygen":
             secoc.write_new_key_file(args.output)
-            log.info("wrote a new key to %s (mode 0600): give it to the robot, gesture-daemon and robotctl",
-                     args.output)
+            out.write(f"wrote a new key to {args.output} (mode 0600): give it to the robot, gesture-daemon "
+                      "and robotctl (--key FILE)\n")
             return 0
         if args.cmd == "dbc":
             node = args.node if args.node is not None else 0
