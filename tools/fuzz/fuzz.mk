@@ -1,12 +1,13 @@
 # SPDX-License-Identifier: MIT
 # tools/fuzz/fuzz.mk - libFuzzer harnesses (tests/fuzz/, see its README):
 # the firmware core's command handler fed frame sequences, the SIL's candump
-# reader, its configuration reader (conf.c + the scenario loader) and its
-# plant file reader. Built with Debian's clang, -fsanitize=fuzzer,address,
-# undefined, in $(BUILD)/fuzz (the core is compiled again there, with
-# coverage instrumentation; build/native is not touched).
+# reader, its configuration reader (conf.c + the scenario loader), its
+# plant file reader and the core's AES-CMAC verifier. Built with Debian's
+# clang, -fsanitize=fuzzer,address,undefined, in $(BUILD)/fuzz (the core is
+# compiled again there, with coverage instrumentation; build/native is not
+# touched).
 #
-#   make fuzz          each harness for FUZZ_SECONDS / 4 s (default 60 in all)
+#   make fuzz          each harness for FUZZ_SECONDS / (harnesses) s (default 60 in all)
 #                      from its committed seed corpus (copied to a work dir);
 #                      one line per harness `fuzz: NAME execs=N crashes=0`;
 #                      exit 1 on any crash, the reproducer in $(BUILD)/fuzz/artifacts
@@ -21,7 +22,7 @@ FUZZ_SECONDS ?= 60
 FUZZ_SMOKE_SECONDS ?= 3
 FUZZ_DIR := $(BUILD)/fuzz
 FUZZ_OBJ := $(FUZZ_DIR)/obj
-FUZZ_NAMES := robot_commands candump sil_conf plant_file
+FUZZ_NAMES := robot_commands candump sil_conf plant_file cmac_verify
 FUZZ_BINS := $(foreach n,$(FUZZ_NAMES),$(FUZZ_DIR)/bin/fuzz_$(n))
 FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 # clang warns about what GCC does not know; the code is held to CWARN by GCC
@@ -30,7 +31,7 @@ FUZZ_CFLAGS = $(CSTD) $(CWARN) -O1 -g $(FUZZ_SAN) -fsanitize=fuzzer-no-link \
 FUZZ_HARNESS_CFLAGS = $(FUZZ_CFLAGS) -Wno-missing-prototypes
 FUZZ_CORE_OBJ = $(patsubst $(CORE_DIR)/src/%.c,$(FUZZ_OBJ)/core/%.o,$(CORE_SRC)) $(FUZZ_OBJ)/protocol/swipenav_can.o
 FUZZ_SIM_SRC := sim/plant/plant.c sim/sil/conf.c sim/sil/plant_file.c sim/sil/candump.c \
-                sim/sil/sil_world.c sim/sil/robot_assert_abort.c
+                sim/sil/sil_world.c sim/sil/sil_security.c sim/sil/robot_assert_abort.c
 FUZZ_SIM_OBJ := $(patsubst sim/%.c,$(FUZZ_OBJ)/sim/%.o,$(FUZZ_SIM_SRC))
 FUZZ_HDR = $(CORE_HDR) $(wildcard sim/plant/*.h sim/sil/*.h tests/fuzz/*.h)
 
@@ -60,7 +61,7 @@ $(FUZZ_DIR)/bin/fuzz_%: $(FUZZ_OBJ)/harness/fuzz_%.o $(FUZZ_SIM_OBJ) $(FUZZ_CORE
 fuzz-build: $(FUZZ_BINS)
 
 fuzz: fuzz-build
-	@tools/fuzz/run.sh $(FUZZ_DIR) $$(( $(FUZZ_SECONDS) / 4 > 0 ? $(FUZZ_SECONDS) / 4 : 1 )) $(FUZZ_NAMES)
+	@tools/fuzz/run.sh $(FUZZ_DIR) $$(( $(FUZZ_SECONDS) / $(words $(FUZZ_NAMES)) > 0 ? $(FUZZ_SECONDS) / $(words $(FUZZ_NAMES)) : 1 )) $(FUZZ_NAMES)
 
 fuzz-smoke: fuzz-build
 	@FUZZ_SEED=1 tools/fuzz/run.sh $(FUZZ_DIR) $(FUZZ_SMOKE_SECONDS) $(FUZZ_NAMES)
