@@ -4,7 +4,9 @@
  * handler (robot_can.c) fed frame sequences, with the robot ticking, moving
  * and its TX queue filling in between.
  *
- * Input: byte 0 = node id (& 63); then operations, each one opcode byte and
+ * Input: byte 0 = node id (& 63), bit 6: the robot is keyed (docs/security.md;
+ * a fixed key, a RAM freshness store), bit 7: that store fails; then
+ * operations, each one opcode byte and
  * its operand bytes (missing bytes read as 0):
  *   op % 8 in 0..3  a command frame: id from the command table (or any of the
  *                   32 command ids), for this node or (op bit 6) any node;
@@ -14,7 +16,9 @@
  *   5               1..256 ticks (each followed by the background work)
  *   6               wheel speeds: two signed encoder counts per tick
  *   7               bit 0: TX queue full on/off; bit 1: a CAN health report
- *                   (next bytes); bit 2: robot_note_watchdog_reset
+ *                   (next bytes); bit 2: robot_note_watchdog_reset; bit 3:
+ *                   an Authenticator for the held command, correctly signed,
+ *                   freshness last + 1 + next byte (255: last, a replay)
  *
  * Invariants (a violation aborts, which libFuzzer reports as a crash):
  *  - a rejected frame (reject_count moved) leaves robot_t byte for byte as it
@@ -24,6 +28,14 @@
  *    frame is sent from robot_on_can_frame;
  *  - another node's frame, an id above 0x7FF, an unknown or robot -> host
  *    command id changes nothing at all and sends nothing;
+ *  - AuthSyncRequest changes nothing and is answered by one AuthSync whose
+ *    MAC verifies (an open robot: zeros), or rejected bad_length;
+ *  - keyed: a command frame changes nothing but the held slot (and drops an
+ *    earlier held command with one auth_missing reject); an Authenticator
+ *    either is rejected with an auth reason (7..11) and changes nothing but
+ *    the emptied held slot and reject_count (the freshness does not move),
+ *    or moves the freshness forward and hands the held command to its
+ *    handler, whose own reject changes nothing else;
  *  - after every operation: weights (active and staged) in the SetWeights
  *    ranges, the goal and every obstacle in the DBC ranges, the obstacle
  *    count equal to the used entries, the navigation parameters in the
@@ -36,6 +48,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "aes_cmac.h"
 #include "robot.h"
 #include "robot_config.h"
 #include "swipenav_can.h"
@@ -97,6 +110,47 @@ static uint8_t next(input_t *in)
 static robot_t robot;
 static robot_t before;
 static fuzz_hal_t hal_state;
+
+static const uint8_t fuzz_key[16] = { 0x10, 0x32, 0x54, 0x76, 0x98, 0xba, 0xdc, 0xfe,
+                                      0x01, 0x23, 0x45, 0x67, 0x89, 0xab, 0xcd, 0xef };
+static struct {
+    bool fail;
+    uint32_t value;
+    bool has;
+} fuzz_store;
+
+static bool store_load(void *ctx, uint32_t *r)
+{
+    (void)ctx;
+    *r = fuzz_store.value;
+    return fuzz_store.has;
+}
+
+static bool store_save(void *ctx, uint32_t r)
+{
+    (void)ctx;
+    if (fuzz_store.fail) {
+        return false;
+    }
+    fuzz_store.value = r;
+    fuzz_store.has = true;
+    return true;
+}
+
+/* docs/security.md "The MAC", written out independently of auth.c */
+static uint8_t mac_message(uint8_t node, uint8_t cmd, uint8_t dlc, const uint8_t *d, uint32_t f, uint8_t m[15])
+{
+    uint8_t n = 0, i;
+    m[n++] = node;
+    m[n++] = cmd;
+    m[n++] = dlc;
+    for (i = 0; i < dlc; i++) m[n++] = d[i];
+    m[n++] = (uint8_t)(f >> 24);
+    m[n++] = (uint8_t)(f >> 16);
+    m[n++] = (uint8_t)(f >> 8);
+    m[n++] = (uint8_t)f;
+    return n;
+}
 
 static void violated(const char *what, const can_frame_t *f)
 {
@@ -182,6 +236,8 @@ static void check_ranges(void)
     CHECK(p->w_o_min <= p->w_o_max, NULL);
 }
 
+static void deliver_auth(const can_frame_t *f, uint32_t cmd, bool tx_full);
+
 static void deliver(const can_frame_t *f)
 {
     const uint16_t reject_id =
@@ -195,6 +251,11 @@ static void deliver(const can_frame_t *f)
     memcpy(&before, &robot, sizeof robot);
     hal_state.n_sent = 0;
     robot_on_can_frame(&robot, f);
+    if (ours && (cmd == SWIPENAV_CAN_AUTH_SYNC_REQUEST_FRAME_ID ||
+                 (robot.auth.provisioned && (is_command_id(cmd) || cmd == SWIPENAV_CAN_AUTHENTICATOR_FRAME_ID)))) {
+        deliver_auth(f, cmd, tx_full);
+        return;
+    }
 
     for (i = 0; i < hal_state.n_sent && i < MAX_CAPTURE; i++) {
         if (hal_state.sent[i].id == reject_id) {
@@ -238,6 +299,99 @@ static void deliver(const can_frame_t *f)
     robot.tx_dropped = before.tx_dropped + (tx_full ? 1u : 0u);
 }
 
+/* The reject just sent (hal_state.sent[k]) names cmd with one of reasons lo..hi. */
+static void check_reject(int k, uint32_t cmd, unsigned lo, unsigned hi, const can_frame_t *f)
+{
+    struct swipenav_can_command_reject_t r;
+    CHECK(swipenav_can_command_reject_unpack(&r, hal_state.sent[k].data, hal_state.sent[k].dlc) == 0, f);
+    CHECK(r.rejected_id == cmd, f);
+    CHECK(r.reason >= lo && r.reason <= hi, f);
+}
+
+/* robot_t equal to before except reject_count, tx_dropped and the auth
+ * member (compared by the caller). */
+static void check_unchanged_but_auth(const can_frame_t *f)
+{
+    robot_t a = robot;
+    a.reject_count = before.reject_count;
+    a.tx_dropped = before.tx_dropped;
+    a.auth = before.auth;
+    CHECK(memcmp(&a, &before, sizeof a) == 0, f);
+}
+
+static void deliver_auth(const can_frame_t *f, uint32_t cmd, bool tx_full)
+{
+    const unsigned rejects = (unsigned)(uint8_t)(robot.reject_count - before.reject_count);
+    const uint16_t reject_id =
+        (uint16_t)(((uint32_t)robot.cfg.node_id << 5) | SWIPENAV_CAN_COMMAND_REJECT_FRAME_ID);
+    CHECK(rejects <= 1u, f);
+    CHECK(robot.tx_dropped - before.tx_dropped <= (tx_full ? 1u : 0u), f); /* the one answer, if any */
+    if (cmd == SWIPENAV_CAN_AUTH_SYNC_REQUEST_FRAME_ID) {
+        robot_t a = robot;
+        a.reject_count = before.reject_count;
+        a.tx_dropped = before.tx_dropped;
+        CHECK(memcmp(&a, &before, sizeof a) == 0, f); /* changes nothing */
+        if (f->dlc != SWIPENAV_CAN_AUTH_SYNC_REQUEST_LENGTH) {
+            CHECK(rejects == 1u, f);
+            if (!tx_full) {
+                check_reject(0, cmd, 1u, 1u, f);
+            }
+        } else if (!tx_full) {
+            CHECK(rejects == 0u && hal_state.n_sent == 1, f);
+            const can_frame_t *s = &hal_state.sent[0];
+            CHECK(s->dlc == 8u && (s->id & 0x1Fu) == SWIPENAV_CAN_AUTH_SYNC_FRAME_ID, f);
+            if (robot.auth.provisioned) {
+                uint8_t m[15];
+                cmac_key_t k;
+                const uint32_t fr = (uint32_t)s->data[0] | ((uint32_t)s->data[1] << 8) |
+                                    ((uint32_t)s->data[2] << 16) | ((uint32_t)s->data[3] << 24);
+                CHECK(fr == robot.auth.last, f);
+                cmac_key_init(&k, fuzz_key);
+                CHECK(cmac_verify(&k, m, mac_message((uint8_t)robot.cfg.node_id, 23u, 4u, f->data, fr, m),
+                                  &s->data[4], 4u), f);
+            } else {
+                static const uint8_t zeros[8] = { 0 };
+                CHECK(memcmp(s->data, zeros, 8) == 0, f);
+            }
+        }
+        return;
+    }
+    if (is_command_id(cmd)) {
+        /* held, not applied */
+        check_unchanged_but_auth(f);
+        CHECK(robot.auth.held && robot.auth.held_frame.id == f->id && robot.auth.held_ms == 0u, f);
+        CHECK(robot.auth.last == before.auth.last && robot.auth.reserved == before.auth.reserved, f);
+        CHECK(rejects == (before.auth.held ? 1u : 0u), f);
+        if (rejects == 1u && !tx_full) {
+            CHECK(hal_state.sent[0].id == reject_id, f);
+            check_reject(0, before.auth.held_frame.id & 0x1Fu, 7u, 7u, f);
+        }
+        return;
+    }
+    /* an Authenticator: the held slot is empty afterwards either way */
+    CHECK(!robot.auth.held && robot.auth.held_ms == 0u, f);
+    if (robot.auth.last == before.auth.last) {
+        /* refused: an auth reason, nothing else changed */
+        CHECK(rejects == 1u, f);
+        check_unchanged_but_auth(f);
+        CHECK(robot.auth.reserved == before.auth.reserved, f);
+        if (!tx_full) {
+            check_reject(0, before.auth.held ? (before.auth.held_frame.id & 0x1Fu) : cmd, 7u, 11u, f);
+        }
+        return;
+    }
+    /* accepted: fresh, a held command of the linked id went to its handler */
+    CHECK(before.auth.held, f);
+    CHECK(robot.auth.last > before.auth.last && robot.auth.reserved >= robot.auth.last, f);
+    CHECK((f->data[0] & 0x1Fu) == (before.auth.held_frame.id & 0x1Fu), f);
+    if (rejects == 1u) {
+        check_unchanged_but_auth(f); /* the handler's own reject */
+        if (!tx_full) {
+            check_reject(0, before.auth.held_frame.id & 0x1Fu, 1u, 6u, f);
+        }
+    }
+}
+
 static void read_data(input_t *in, can_frame_t *f)
 {
     unsigned i;
@@ -263,14 +417,23 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     unsigned ticks_left = TICK_BUDGET;
 
     robot_config_default(&cfg);
-    cfg.node_id = (uint8_t)(next(&in) & 63u);
+    const uint8_t first = next(&in);
+    cfg.node_id = (uint8_t)(first & 63u);
     memset(&hal_state, 0, sizeof hal_state);
+    memset(&hal, 0, sizeof hal);
+    memset(&fuzz_store, 0, sizeof fuzz_store);
+    fuzz_store.fail = (first & 0x80u) != 0u;
+    hal.freshness_load = store_load;
+    hal.freshness_store = store_save;
     hal.ctx = &hal_state;
     hal.can_send = hal_can_send;
     hal.motor_set_voltage = hal_motor;
     hal.encoder_read = hal_encoder;
     if (robot_init(&robot, &cfg, &hal) != 0) {
         abort(); /* the default config with any node id 0..63 is valid */
+    }
+    if (first & 0x40u) {
+        robot_provision_key(&robot, fuzz_key);
     }
     check_ranges();
 
@@ -336,6 +499,24 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
             if (m & 4u) {
                 robot_note_watchdog_reset(&robot);
+            }
+            if ((m & 8u) && robot.auth.provisioned && robot.auth.held) {
+                const can_frame_t *h = &robot.auth.held_frame;
+                const uint8_t step = next(&in);
+                const uint32_t fr = step == 255u ? robot.auth.last : robot.auth.last + 1u + step;
+                uint8_t msg[15], tag[16];
+                cmac_key_t k;
+                cmac_key_init(&k, fuzz_key);
+                cmac_compute(&k, msg, mac_message((uint8_t)cfg.node_id, (uint8_t)(h->id & 0x1Fu), h->dlc, h->data,
+                                                  fr, msg), tag);
+                f.id = (uint16_t)(((uint32_t)cfg.node_id << 5) | SWIPENAV_CAN_AUTHENTICATOR_FRAME_ID);
+                f.dlc = 8u;
+                f.data[0] = (uint8_t)(h->id & 0x1Fu);
+                f.data[1] = (uint8_t)fr;
+                f.data[2] = (uint8_t)(fr >> 8);
+                f.data[3] = (uint8_t)(fr >> 16);
+                memcpy(&f.data[4], tag, 4);
+                deliver(&f);
             }
             break;
         }
