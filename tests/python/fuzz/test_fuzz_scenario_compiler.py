@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: MIT
 """Hypothesis on the scenario compiler (swipenav_sim.scenario): every TOML
 text — well-formed scenarios with values of the wrong type, out of range,
-unknown keys, broken TOML — is either accepted and compiles, or refused with
+unknown keys, broken TOML, [security] keys and auth events good and bad —
+is either accepted and compiles (a key: its file 0600), or refused with
 a one-line ScenarioError; nothing else escapes. A sample goes through the
 swipenav-scenario command line: exit 0 or 2, one line, never a traceback.
 
@@ -78,7 +79,23 @@ timeline_event = st.fixed_dictionaries({"t": mostly(st.floats(0, 2))}, optional=
     "follow_mode": mostly(st.sampled_from(["paper", "practical", "robust", "auto"])), "obstacle": mostly(obstacle),
     "remove_obstacle": mostly(st.one_of(st.integers(0, 31), st.just("all"))), "heartbeat": mostly(st.integers(0, 255)),
     "frame": mostly(st.sampled_from(["021#0102", "7FF#", "001#0011223344556677"])), "nav": mostly(nav),
+    "auth": mostly(st.sampled_from(["forged", "missing", "replay"])),
 })
+# [security] key: mostly a good one, else a near miss (length, a non-hex digit) or anything
+hex_key = st.binary(min_size=16, max_size=16).map(bytes.hex)
+near_key = st.one_of(hex_key.map(lambda k: k[:-1]), hex_key.map(lambda k: k + "0"), hex_key.map(lambda k: "g" + k[1:]),
+                     hex_key.map(str.upper), st.text(alphabet="0123456789abcdefABCDEF ", min_size=30, max_size=34))
+security = table({"key": mostly(st.one_of(hex_key, near_key), 90)})
+# one action (or none: a replay) and an auth value, so that many get past validation
+auth_event = st.tuples(st.sampled_from([{}, {"w_o": 0.3}, {"goal": [1.0, 0.5]}, {"command": "stop"}, {"heartbeat": 1},
+                                        {"frame": "021#0102"}, {"frame": "041#0102"}, {"remove_obstacle": "all"}]),
+                       st.floats(0, 2), mostly(st.sampled_from(["forged", "missing", "replay"]))).map(
+    lambda a: {"t": a[1], **a[0], "auth": a[2]})
+# the same, consistent (a replay without an action), for the keyed test
+signed_event = st.one_of(
+    auth_event.filter(lambda e: e["auth"] != "replay" and len(e) == 3 and "frame" not in e),
+    st.floats(0, 2).map(lambda t: {"t": t, "auth": "replay"}),
+    st.floats(0, 2).map(lambda t: {"t": t, "w_o": 0.5}))
 plant = st.dictionaries(st.sampled_from(sorted(PLANT_KEYS) + ["colour", "Bad-Key"]),
                         mostly(st.one_of(st.floats(1e-3, 1e3), st.integers(1, 100000))), max_size=3)
 
@@ -99,6 +116,10 @@ def scenario_docs(draw: st.DrawFn) -> dict[str, Any]:
     }
     for k in draw(st.lists(st.sampled_from(sorted(optional)), unique=True, max_size=7)):
         doc[k] = draw(optional[k])
+    if draw(st.booleans()):  # drawn on its own: among the optional keys it came too rarely
+        doc["security"] = draw(mostly(security, 90))
+        if draw(st.booleans()):
+            doc["timeline"] = draw(st.lists(st.one_of(auth_event, timeline_event), min_size=1, max_size=5))
     if draw(rarely(5)):
         doc["unknown_key"] = draw(values)
     if draw(rarely(5)):
@@ -136,6 +157,47 @@ def test_every_scenario_text_is_compiled_or_refused_with_a_scenario_error(text: 
         assert "duration_s = " in conf
         for line in compiled.frames_path.read_text(encoding="ascii").splitlines():
             assert line.startswith("(") and " can0 " in line and "#" in line, line
+        if sc.key is not None:  # the SIL's key file: the key, mode 0600
+            event("accepted with a key" + (" and auth" if any(e.auth for e in sc.timeline) else ""))
+            assert compiled.key_path is not None and compiled.key_path.stat().st_mode & 0o077 == 0
+            assert compiled.key_path.read_text() == sc.key.hex() + "\n"
+
+
+@st.composite
+def keyed_texts(draw: st.DrawFn) -> str:
+    """A valid base, a [security] table and a timeline of auth events: the
+    signing paths of the compiler (forged, missing, replay) are reached."""
+    doc: dict[str, Any] = {"name": "fuzz", "duration_s": 2.0, "goal": [1.0, 0.0],
+                           "autostart": draw(st.booleans()), "node_id": draw(mostly(st.sampled_from([1, 2]), 95)),
+                           "timeline": draw(st.lists(mostly(signed_event, 97), max_size=4)),
+                           "security": draw(mostly(st.fixed_dictionaries({"key": mostly(hex_key, 85)}), 95))}
+    return toml_document(doc)
+
+
+@fixed(150)
+@given(text=keyed_texts())
+def test_keyed_scenarios_are_signed_or_refused_with_a_scenario_error(text: str) -> None:
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "s.toml"
+        path.write_text(text, encoding="utf-8", errors="surrogatepass")
+        try:
+            sc = load_scenario(path, PLANT_KEYS)
+        except ScenarioError as exc:
+            check_one_line_error(exc, path)
+            event(f"refused on {exc.key.split('.')[0].split('[')[0]}")
+            return
+        event("accepted" + (" with auth" if any(e.auth for e in sc.timeline) else ""))
+        compiled = compile_scenario(sc, Path(d) / "out")
+        assert sc.key is not None and compiled.key_path is not None
+        assert compiled.key_path.stat().st_mode & 0o077 == 0
+        # every Authenticator (id 8 of the node) follows a command 1..7 of the node at the same time
+        lines = [ln.split() for ln in compiled.frames_path.read_text(encoding="ascii").splitlines()]
+        auth_id = f"{(sc.node_id << 5) | 8:03X}"
+        for i, (t, _can, frame) in enumerate(lines):
+            if frame.startswith(auth_id + "#"):
+                prev_t, _c, prev = lines[i - 1]
+                assert i > 0 and prev_t == t and int(prev[:3], 16) >> 5 == sc.node_id
+                assert 1 <= int(prev[:3], 16) & 0x1F <= 7 and int(frame[4:6], 16) == int(prev[:3], 16) & 0x1F
 
 
 def run_cli(path: Path, out: Path) -> subprocess.CompletedProcess[str]:
@@ -166,6 +228,10 @@ def test_the_command_line_exits_0_or_2_with_one_line_never_a_traceback(text: str
     ('name = "ok"\nduration_s = "2"\ngoal = {x = 1.0, y = 0.0}\n', 2),
     ('name = "ok"\nduration_s = 2.0\ngoal = {x = 1.0, y = 0.0}\ntimeline = [{t = nan, w_o = 1}]\n', 2),
     ('name = "ok"\x00\n', 2),
+    ('name = "ok"\nduration_s = 2.0\ngoal = {x = 1.0, y = 0.0}\ntimeline = [{t = 1, w_o = 1, auth = "forged"}]\n', 2),
+    ('name = "ok"\nduration_s = 2.0\ngoal = {x = 1.0, y = 0.0}\ntimeline = [{t = 1, auth = "replay"}]\n'
+     '[security]\nkey = "2b7e151628aed2a6abf7158809cf4f3c"\n', 0),
+    ('name = "ok"\nduration_s = 2.0\ngoal = {x = 1.0, y = 0.0}\n[security]\nkey = "2b7e1516"\n', 2),
 ])
 def test_the_command_line_on_fixed_cases(text: str, want: int, tmp_path: Path) -> None:
     path = tmp_path / "s.toml"
