@@ -258,6 +258,19 @@ static int write_stats(const char *path, const timing_t *tm, double wall_s, doub
             (unsigned long long)s->tx_dropped, (unsigned long long)s->tx_errors);
     fprintf(f, "  \"robot_frames_sent\": %llu, \"robot_frames_received\": %llu,\n",
             (unsigned long long)world.tx_frames, (unsigned long long)world.rx_frames);
+    /* What the controller's driver said over rtnetlink (kind "can": a real
+     * controller, polled; "vcan": asked once, no CAN data; -1: not said). */
+    {
+        scan_link_t l;
+        scan_link_latest(&port, &l);
+        fprintf(f, "  \"link_kind\": \"%s\", \"link_polls\": %llu, \"can_state\": %ld, \"berr_tx\": %ld, \"berr_rx\": %ld,\n",
+                l.kind, (unsigned long long)s->link_polls, l.has_state ? (long)l.state : -1L,
+                l.has_berr ? (long)l.txerr : -1L, l.has_berr ? (long)l.rxerr : -1L);
+    }
+    fprintf(f, "  \"bus_health\": {\"tx_error_count\": %u, \"rx_error_count\": %u, \"bus_off_count\": %u, \"error_passive_or_warning\": %s, \"bus_off\": %s},\n",
+            (unsigned)port.health.tx_error_count, (unsigned)port.health.rx_error_count,
+            (unsigned)port.health.bus_off_count, port.health.error_passive_or_warning ? "true" : "false",
+            port.health.bus_off ? "true" : "false");
     fprintf(f, "  \"state\": \"%s\", \"path_m\": %.6f, \"goal_reached_s\": ", sil_state_name(r.state),
             path_m);
     if (goal_seen) {

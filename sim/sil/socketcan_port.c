@@ -14,12 +14,18 @@
 #include <string.h>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
+#include <sys/time.h>
 #include <sys/uio.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <linux/can.h>
 #include <linux/can/error.h>
+#include <linux/can/netlink.h>
 #include <linux/can/raw.h>
+#include <linux/if_link.h>
+#include <linux/netlink.h>
+#include <linux/rtnetlink.h>
 
 #ifndef SO_RXQ_OVFL
 #define SO_RXQ_OVFL 40
@@ -34,6 +40,217 @@ static uint8_t sat_u8_add(uint8_t a, unsigned b)
     return (uint8_t)(s > 255u ? 255u : s);
 }
 
+/* ------------------------------------------------------------ rtnetlink */
+
+#define LINK_BUF_LEN 16384u
+#define NLA_HDR_LEN 4u
+
+static size_t align4(size_t n)
+{
+    return (n + 3u) & ~(size_t)3u;
+}
+
+/* Walks the attributes in [p, p + len): calls back with (type without the
+ * nested/byte-order flags, payload, payload length). false when malformed. */
+typedef void (*attr_fn)(void *ctx, unsigned type, const uint8_t *payload, size_t len);
+static bool walk_attrs(const uint8_t *p, size_t len, attr_fn fn, void *ctx)
+{
+    size_t off = 0;
+    while (off + NLA_HDR_LEN <= len) {
+        uint16_t alen, atype;
+        memcpy(&alen, p + off, sizeof alen);
+        memcpy(&atype, p + off + 2u, sizeof atype);
+        if (alen < NLA_HDR_LEN || off + alen > len) {
+            return false;
+        }
+        fn(ctx, (unsigned)atype & (unsigned)NLA_TYPE_MASK, p + off + NLA_HDR_LEN, alen - NLA_HDR_LEN);
+        off += align4(alen);
+    }
+    return true;
+}
+
+static void can_data_attr(void *ctx, unsigned type, const uint8_t *payload, size_t len)
+{
+    scan_link_t *out = ctx;
+    if (type == IFLA_CAN_STATE && len >= sizeof(uint32_t)) {
+        memcpy(&out->state, payload, sizeof out->state);
+        out->has_state = true;
+    } else if (type == IFLA_CAN_BERR_COUNTER && len >= sizeof(struct can_berr_counter)) {
+        struct can_berr_counter bc;
+        memcpy(&bc, payload, sizeof bc);
+        out->txerr = bc.txerr;
+        out->rxerr = bc.rxerr;
+        out->has_berr = true;
+    }
+}
+
+static void linkinfo_attr(void *ctx, unsigned type, const uint8_t *payload, size_t len)
+{
+    scan_link_t *out = ctx;
+    if (type == IFLA_INFO_KIND) {
+        const size_t n = len < sizeof out->kind - 1u ? len : sizeof out->kind - 1u;
+        memcpy(out->kind, payload, n);
+        out->kind[n] = '\0';
+    } else if (type == IFLA_INFO_DATA) {
+        (void)walk_attrs(payload, len, can_data_attr, out);
+    } else if (type == IFLA_INFO_XSTATS && len >= sizeof(struct can_device_stats)) {
+        struct can_device_stats ds;
+        memcpy(&ds, payload, sizeof ds);
+        out->bus_off = ds.bus_off;
+        out->has_xstats = true;
+    }
+}
+
+static void link_attr(void *ctx, unsigned type, const uint8_t *payload, size_t len)
+{
+    if (type == IFLA_LINKINFO) {
+        (void)walk_attrs(payload, len, linkinfo_attr, ctx);
+    }
+}
+
+int scan_link_parse(const void *buf, size_t len, int ifindex, scan_link_t *out)
+{
+    const uint8_t *p = buf;
+    size_t off = 0;
+    int found = 0;
+    while (off + sizeof(struct nlmsghdr) <= len) {
+        struct nlmsghdr nh;
+        memcpy(&nh, p + off, sizeof nh);
+        if (nh.nlmsg_len < sizeof nh || off + nh.nlmsg_len > len) {
+            return -1;
+        }
+        if (nh.nlmsg_type == NLMSG_ERROR) {
+            return -1;
+        }
+        if (nh.nlmsg_type == RTM_NEWLINK && nh.nlmsg_len >= align4(sizeof nh) + sizeof(struct ifinfomsg)) {
+            struct ifinfomsg ifi;
+            const size_t attrs = align4(sizeof nh) + align4(sizeof ifi);
+            memcpy(&ifi, p + off + align4(sizeof nh), sizeof ifi);
+            if (ifi.ifi_index == ifindex && nh.nlmsg_len >= attrs) {
+                memset(out, 0, sizeof *out);
+                if (!walk_attrs(p + off + attrs, nh.nlmsg_len - attrs, link_attr, out)) {
+                    return -1;
+                }
+                found = 1;
+            }
+        }
+        off += align4(nh.nlmsg_len);
+    }
+    return found;
+}
+
+void scan_apply_link(can_health_t *health, const scan_link_t *link, uint32_t bus_off_base)
+{
+    if (link->has_berr) {
+        health->tx_error_count = (uint8_t)(link->txerr > 255u ? 255u : link->txerr);
+        health->rx_error_count = (uint8_t)(link->rxerr > 255u ? 255u : link->rxerr);
+    }
+    if (link->has_state) {
+        const bool off = link->state == (uint32_t)CAN_STATE_BUS_OFF;
+        if (off && !health->bus_off && !link->has_xstats) {
+            health->bus_off_count = sat_u8_add(health->bus_off_count, 1u);
+        }
+        health->bus_off = off;
+        health->error_passive_or_warning = link->state == (uint32_t)CAN_STATE_ERROR_WARNING ||
+                                           link->state == (uint32_t)CAN_STATE_ERROR_PASSIVE;
+    }
+    if (link->has_xstats) {
+        /* The kernel counts every bus-off, even those whose error frame we
+         * never read (the restart came first); error frames may have been
+         * counted already: the larger count stands. */
+        const uint32_t n = link->bus_off >= bus_off_base ? link->bus_off - bus_off_base : 0u;
+        if (n > health->bus_off_count) {
+            health->bus_off_count = (uint8_t)(n > 255u ? 255u : n);
+        }
+    }
+}
+
+/* One RTM_GETLINK for ifindex on the netlink socket fd. 1 answered, else 0. */
+static int link_query(int fd, int ifindex, uint32_t seq, uint8_t *buf, scan_link_t *out)
+{
+    struct {
+        struct nlmsghdr nh;
+        struct ifinfomsg ifi;
+    } req;
+    int tries;
+    memset(&req, 0, sizeof req);
+    req.nh.nlmsg_len = (uint32_t)sizeof req;
+    req.nh.nlmsg_type = RTM_GETLINK;
+    req.nh.nlmsg_flags = NLM_F_REQUEST;
+    req.nh.nlmsg_seq = seq;
+    req.ifi.ifi_family = AF_UNSPEC;
+    req.ifi.ifi_index = ifindex;
+    if (send(fd, &req, sizeof req, 0) != (ssize_t)sizeof req) {
+        return 0;
+    }
+    for (tries = 0; tries < 4; ++tries) { /* skip stale answers to a timed-out request */
+        struct nlmsghdr nh;
+        const ssize_t got = recv(fd, buf, LINK_BUF_LEN, 0);
+        if (got < (ssize_t)sizeof nh) {
+            return 0;
+        }
+        memcpy(&nh, buf, sizeof nh);
+        if (nh.nlmsg_seq == seq) {
+            return scan_link_parse(buf, (size_t)got, ifindex, out) == 1 ? 1 : 0;
+        }
+    }
+    return 0;
+}
+
+static void *link_thread_main(void *arg)
+{
+    scan_port_t *port = arg;
+    static uint8_t buf[LINK_BUF_LEN]; /* one port per process */
+    const struct timespec period = { 0, (long)SCAN_LINK_PERIOD_MS * 1000000L };
+    uint32_t seq = 2u;
+    int fd = socket(AF_NETLINK, SOCK_RAW | SOCK_CLOEXEC, NETLINK_ROUTE);
+    struct timeval tv = { 1, 0 };
+    if (fd < 0) {
+        return NULL;
+    }
+    (void)setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    for (;;) {
+        scan_link_t l;
+        bool stop;
+        (void)nanosleep(&period, NULL);
+        pthread_mutex_lock(&port->link_lock);
+        stop = port->link_stop;
+        pthread_mutex_unlock(&port->link_lock);
+        if (stop) {
+            break;
+        }
+        if (link_query(fd, port->ifindex, seq++, buf, &l) == 1) {
+            pthread_mutex_lock(&port->link_lock);
+            port->link = l;
+            port->link_seq++;
+            pthread_mutex_unlock(&port->link_lock);
+        }
+    }
+    close(fd);
+    return NULL;
+}
+
+/* At open: ask once; on a real controller (kind "can") start the poller. */
+static void link_start(scan_port_t *port)
+{
+    static uint8_t buf[LINK_BUF_LEN];
+    struct timeval tv = { 1, 0 };
+    int fd = socket(AF_NETLINK, SOCK_RAW | SOCK_CLOEXEC, NETLINK_ROUTE);
+    if (fd < 0) {
+        return;
+    }
+    (void)setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    if (link_query(fd, port->ifindex, 1u, buf, &port->link_first) == 1) {
+        scan_apply_link(&port->health, &port->link_first, port->link_first.bus_off);
+        port->stats.link_polls++;
+        if (strcmp(port->link_first.kind, "can") == 0 &&
+            pthread_create(&port->link_thread, NULL, link_thread_main, port) == 0) {
+            port->link_thread_running = true;
+        }
+    }
+    close(fd);
+}
+
 int scan_open(scan_port_t *port, const char *ifname, uint8_t node_id, char *err, size_t err_len)
 {
     struct ifreq ifr;
@@ -45,6 +262,7 @@ int scan_open(scan_port_t *port, const char *ifname, uint8_t node_id, char *err,
 
     memset(port, 0, sizeof *port);
     port->fd = -1;
+    pthread_mutex_init(&port->link_lock, NULL);
     if (ifname == NULL || ifname[0] == '\0' || strlen(ifname) >= SCAN_IFNAME_MAX) {
         snprintf(err, err_len, "interface name must be 1..%u characters, got '%s'",
                  SCAN_IFNAME_MAX - 1u, ifname == NULL ? "" : ifname);
@@ -100,11 +318,19 @@ int scan_open(scan_port_t *port, const char *ifname, uint8_t node_id, char *err,
         scan_close(port);
         return -1;
     }
+    link_start(port);
     return 0;
 }
 
 void scan_close(scan_port_t *port)
 {
+    if (port->link_thread_running) {
+        pthread_mutex_lock(&port->link_lock);
+        port->link_stop = true;
+        pthread_mutex_unlock(&port->link_lock);
+        (void)pthread_join(port->link_thread, NULL);
+        port->link_thread_running = false;
+    }
     if (port->fd >= 0) {
         close(port->fd);
         port->fd = -1;
@@ -283,9 +509,38 @@ bool scan_send(scan_port_t *port, const can_frame_t *frame)
     return true;
 }
 
+void scan_link_latest(scan_port_t *port, scan_link_t *out)
+{
+    if (!port->link_thread_running) {
+        *out = port->link_first;
+        return;
+    }
+    pthread_mutex_lock(&port->link_lock);
+    *out = port->link_seq > 0u ? port->link : port->link_first;
+    pthread_mutex_unlock(&port->link_lock);
+}
+
 bool scan_take_health(scan_port_t *port, can_health_t *out)
 {
-    bool changed = port->health_changed;
+    bool changed;
+    /* The poller's newest answer, if it is not busy writing one (never wait:
+     * this runs in the 1 ms loop). */
+    if (port->link_thread_running && pthread_mutex_trylock(&port->link_lock) == 0) {
+        if (port->link_seq != port->link_seen) {
+            const scan_link_t l = port->link;
+            const can_health_t before = port->health;
+            port->link_seen = port->link_seq;
+            pthread_mutex_unlock(&port->link_lock);
+            scan_apply_link(&port->health, &l, port->link_first.bus_off);
+            port->stats.link_polls++;
+            if (memcmp(&before, &port->health, sizeof before) != 0) {
+                port->health_changed = true;
+            }
+        } else {
+            pthread_mutex_unlock(&port->link_lock);
+        }
+    }
+    changed = port->health_changed;
     *out = port->health;
     port->health_changed = false;
     return changed;

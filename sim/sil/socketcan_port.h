@@ -18,6 +18,18 @@
  * virtual bus (vcan) never makes them; a real controller (can0) does, and a
  * test can inject them on vcan with an error-flagged frame.
  *
+ * The controller's own view (rtnetlink RTM_GETLINK, the data `ip -details
+ * link show` prints): on an interface whose link kind is "can" (a real
+ * controller driver, e.g. sja1000 on can0; not vcan) a helper thread at
+ * normal priority asks every SCAN_LINK_PERIOD_MS for IFLA_CAN_STATE,
+ * IFLA_CAN_BERR_COUNTER (TEC/REC, read from the chip by the driver) and the
+ * CAN device stats (bus-off count), and the tick folds the newest answer in
+ * without waiting (trylock): error frames report the edges at once (and
+ * CAN_ERR_CNT the counters where the driver sends it), the poll reports the
+ * counters in between, which drivers only send with berr-reporting on. A
+ * netlink request takes the kernel's rtnl lock, which `ip link set` holds
+ * for milliseconds: hence the thread, never the 1 ms loop.
+ *
  * Dropped receptions: SO_RXQ_OVFL (frames the kernel dropped because our
  * socket queue was full) plus controller RX overflows from error frames.
  *
@@ -29,6 +41,7 @@
 #ifndef SWIPENAV_SIM_SOCKETCAN_PORT_H
 #define SWIPENAV_SIM_SOCKETCAN_PORT_H
 
+#include <pthread.h>
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -37,6 +50,16 @@
 
 #define SCAN_TXQ_LEN 64u
 #define SCAN_IFNAME_MAX 16u
+#define SCAN_LINK_PERIOD_MS 100u
+
+/* One RTM_NEWLINK answer: what the kernel's CAN netlink interface says. */
+typedef struct {
+    char kind[16];         /* IFLA_INFO_KIND: "can" (a controller driver), "vcan", ... */
+    bool has_state, has_berr, has_xstats;
+    uint32_t state;        /* enum can_state: 0 active, 1 warning, 2 passive, 3 bus-off, 4 stopped */
+    uint16_t txerr, rxerr; /* IFLA_CAN_BERR_COUNTER: the controller's TEC and REC */
+    uint32_t bus_off;      /* IFLA_INFO_XSTATS can_device_stats.bus_off: bus-offs since the driver came up */
+} scan_link_t;
 
 typedef struct {
     uint64_t rx_frames;          /* data frames for this node, handed on */
@@ -48,6 +71,7 @@ typedef struct {
     uint64_t tx_dropped;         /* FIFO full, or a hard socket error */
     uint64_t tx_errors;          /* write() failures other than EAGAIN/ENOBUFS */
     unsigned tx_queue_max;       /* deepest the FIFO got */
+    uint64_t link_polls;         /* netlink answers folded into the health */
 } scan_stats_t;
 
 typedef struct {
@@ -61,6 +85,14 @@ typedef struct {
     can_health_t health;         /* what the core is told */
     bool health_changed;         /* since the last scan_take_health() */
     int last_tx_errno;
+    /* rtnetlink poller (only on link kind "can"); link/link_seq/link_stop
+     * are shared with its thread under link_lock. */
+    scan_link_t link_first;      /* the answer at open (kind "" when netlink said nothing) */
+    scan_link_t link;            /* the newest answer */
+    uint64_t link_seq, link_seen;
+    bool link_thread_running, link_stop;
+    pthread_t link_thread;
+    pthread_mutex_t link_lock;
 } scan_port_t;
 
 /* Opens, filters and binds. 0, or -1 with err naming the interface and why
@@ -82,6 +114,18 @@ void scan_flush(scan_port_t *port);
 
 /* The current health, and whether it changed since the last call. */
 bool scan_take_health(scan_port_t *port, can_health_t *out);
+
+/* Parses an rtnetlink answer (one or more messages in buf) for ifindex into
+ * *out: 1 found an RTM_NEWLINK for it, 0 nothing for it, -1 an NLMSG_ERROR
+ * or a malformed message. Exposed for the unit test. */
+int scan_link_parse(const void *buf, size_t len, int ifindex, scan_link_t *out);
+
+/* Folds a netlink answer into *health: TEC/REC (saturated to 8 bits), the
+ * error state, and bus-offs counted since bus_off_base (the count at open). */
+void scan_apply_link(can_health_t *health, const scan_link_t *link, uint32_t bus_off_base);
+
+/* The newest netlink answer (the one at open if the poller gave none yet). */
+void scan_link_latest(scan_port_t *port, scan_link_t *out);
 
 /* Decodes one error frame (Linux CAN_ERR_* classes in can_id, details in
  * data[]) into *health; exposed for the unit test. */

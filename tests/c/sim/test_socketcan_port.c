@@ -13,7 +13,10 @@
  *     and names the interface when reading fails;
  *   - scan_send keeps the bus order when the socket is full (FIFO), drops
  *     and counts when the FIFO is full too, and counts hard errors;
- *   - scan_open refuses bad names and node ids with a clear message.
+ *   - scan_open refuses bad names and node ids with a clear message;
+ *   - an rtnetlink RTM_NEWLINK answer (as the sja1000 driver's can0 gives
+ *     it) parses into state, TEC/REC and the bus-off count, and folds into
+ *     the health; other interfaces, vcan's answer and malformed ones do not.
  * The AF_CAN side itself (filters, binding, SO_RXQ_OVFL) runs end to end in
  * tests/python/e2e over vcan0.
  *
@@ -309,6 +312,157 @@ static void test_send_counts_a_hard_socket_error(void **state)
     assert_int_not_equal(port.last_tx_errno, 0);
 }
 
+/* -------------------------------------------------------------- netlink */
+
+typedef struct {
+    uint8_t b[512];
+    size_t n;
+} msg_buf_t;
+
+/* Appends an attribute header + payload (4-byte aligned); returns its offset. */
+static size_t put_attr(msg_buf_t *m, uint16_t type, const void *payload, size_t len)
+{
+    const size_t at = m->n;
+    const uint16_t alen = (uint16_t)(4u + len);
+    memcpy(m->b + at, &alen, 2);
+    memcpy(m->b + at + 2u, &type, 2);
+    if (len > 0u) memcpy(m->b + at + 4u, payload, len);
+    m->n = at + ((alen + 3u) & ~3u);
+    return at;
+}
+
+static void close_nest(msg_buf_t *m, size_t at)
+{
+    const uint16_t alen = (uint16_t)(m->n - at);
+    memcpy(m->b + at, &alen, 2);
+}
+
+/* An RTM_NEWLINK for ifindex with IFLA_LINKINFO {kind, [data {state, berr}], [xstats]}. */
+static void newlink(msg_buf_t *m, int ifindex, const char *kind, bool can_data, uint32_t state, uint16_t tx,
+                    uint16_t rx, uint32_t bus_off)
+{
+    struct nlmsghdr nh;
+    struct ifinfomsg ifi;
+    const uint32_t mtu = 16;
+    size_t li, data, start = m->n;
+    memset(&nh, 0, sizeof nh);
+    memset(&ifi, 0, sizeof ifi);
+    ifi.ifi_index = ifindex;
+    m->n += sizeof nh;
+    memcpy(m->b + m->n, &ifi, sizeof ifi);
+    m->n += sizeof ifi;
+    (void)put_attr(m, IFLA_MTU, &mtu, sizeof mtu);
+    li = put_attr(m, IFLA_LINKINFO | NLA_F_NESTED, NULL, 0);
+    (void)put_attr(m, IFLA_INFO_KIND, kind, strlen(kind) + 1u);
+    if (can_data) {
+        struct can_berr_counter bc;
+        struct can_device_stats ds;
+        const uint32_t restart_ms = 100;
+        bc.txerr = tx;
+        bc.rxerr = rx;
+        memset(&ds, 0, sizeof ds);
+        ds.bus_off = bus_off;
+        data = put_attr(m, IFLA_INFO_DATA | NLA_F_NESTED, NULL, 0);
+        (void)put_attr(m, IFLA_CAN_RESTART_MS, &restart_ms, sizeof restart_ms);
+        (void)put_attr(m, IFLA_CAN_STATE, &state, sizeof state);
+        (void)put_attr(m, IFLA_CAN_BERR_COUNTER, &bc, sizeof bc);
+        close_nest(m, data);
+        (void)put_attr(m, IFLA_INFO_XSTATS, &ds, sizeof ds);
+    }
+    close_nest(m, li);
+    nh.nlmsg_len = (uint32_t)(m->n - start);
+    nh.nlmsg_type = RTM_NEWLINK;
+    memcpy(m->b + start, &nh, sizeof nh);
+}
+
+static void test_netlink_answer_of_a_controller_gives_state_counters_and_bus_offs(void **state)
+{
+    msg_buf_t m;
+    scan_link_t l;
+    can_health_t h;
+    (void)state;
+    memset(&m, 0, sizeof m);
+    newlink(&m, 5, "vcan", false, 0, 0, 0, 0);  /* another interface first */
+    newlink(&m, 7, "can", true, CAN_STATE_ERROR_PASSIVE, 300, 97, 3);
+    assert_int_equal(scan_link_parse(m.b, m.n, 7, &l), 1);
+    assert_string_equal(l.kind, "can");
+    assert_true(l.has_state && l.has_berr && l.has_xstats);
+    assert_int_equal(l.state, CAN_STATE_ERROR_PASSIVE);
+    assert_int_equal(l.txerr, 300);
+    assert_int_equal(l.rxerr, 97);
+    assert_int_equal(l.bus_off, 3);
+
+    memset(&h, 0, sizeof h);
+    scan_apply_link(&h, &l, 1); /* one bus-off before the robot started */
+    assert_int_equal(h.tx_error_count, 255); /* saturates (TEC > 255 is bus-off) */
+    assert_int_equal(h.rx_error_count, 97);
+    assert_true(h.error_passive_or_warning);
+    assert_false(h.bus_off);
+    assert_int_equal(h.bus_off_count, 2);
+    l.state = CAN_STATE_BUS_OFF;
+    scan_apply_link(&h, &l, 1);
+    assert_true(h.bus_off);
+    assert_false(h.error_passive_or_warning);
+    l.state = CAN_STATE_ERROR_ACTIVE;
+    l.txerr = 0;
+    l.bus_off = 2; /* error frames counted more than the kernel: the larger stands */
+    h.bus_off_count = 4;
+    scan_apply_link(&h, &l, 1);
+    assert_false(h.bus_off || h.error_passive_or_warning);
+    assert_int_equal(h.tx_error_count, 0);
+    assert_int_equal(h.bus_off_count, 4);
+}
+
+static void test_netlink_without_device_stats_counts_bus_off_edges(void **state)
+{
+    scan_link_t l;
+    can_health_t h;
+    (void)state;
+    memset(&l, 0, sizeof l);
+    memset(&h, 0, sizeof h);
+    l.has_state = true;
+    l.state = CAN_STATE_BUS_OFF;
+    scan_apply_link(&h, &l, 0);
+    scan_apply_link(&h, &l, 0); /* the same bus-off, polled twice */
+    assert_int_equal(h.bus_off_count, 1);
+    l.state = CAN_STATE_ERROR_WARNING;
+    scan_apply_link(&h, &l, 0);
+    assert_true(h.error_passive_or_warning && !h.bus_off);
+    assert_int_equal(h.tx_error_count, 0); /* no berr counter: counters stand */
+}
+
+static void test_netlink_vcan_other_interfaces_and_malformed_answers(void **state)
+{
+    msg_buf_t m;
+    scan_link_t l;
+    can_health_t h, before;
+    struct nlmsghdr nh;
+    (void)state;
+    memset(&m, 0, sizeof m);
+    newlink(&m, 4, "vcan", false, 0, 0, 0, 0);
+    assert_int_equal(scan_link_parse(m.b, m.n, 9, &l), 0); /* not asked for */
+    assert_int_equal(scan_link_parse(m.b, m.n, 4, &l), 1);
+    assert_string_equal(l.kind, "vcan");
+    assert_false(l.has_state || l.has_berr || l.has_xstats);
+    memset(&h, 0x11, sizeof h);
+    h.bus_off = false;
+    h.error_passive_or_warning = false;
+    before = h;
+    scan_apply_link(&h, &l, 0); /* vcan says nothing: the health stands */
+    assert_memory_equal(&h, &before, sizeof h);
+
+    assert_int_equal(scan_link_parse(m.b, m.n - 1u, 4, &l), -1); /* truncated message */
+    memcpy(&nh, m.b, sizeof nh);
+    m.b[sizeof nh + sizeof(struct ifinfomsg)] = 200; /* first attribute longer than the message */
+    assert_int_equal(scan_link_parse(m.b, m.n, 4, &l), -1);
+    memset(&nh, 0, sizeof nh);
+    nh.nlmsg_len = (uint32_t)(sizeof nh + sizeof(struct nlmsgerr));
+    nh.nlmsg_type = NLMSG_ERROR;
+    memset(m.b, 0, sizeof m.b);
+    memcpy(m.b, &nh, sizeof nh);
+    assert_int_equal(scan_link_parse(m.b, nh.nlmsg_len, 4, &l), -1);
+}
+
 /* ------------------------------------------------------------------ open */
 
 static void test_open_refuses_bad_names_and_node_ids_clearly(void **state)
@@ -348,6 +502,9 @@ int main(void)
                                         teardown_pair),
         cmocka_unit_test_setup_teardown(test_send_counts_a_hard_socket_error, setup_pair, teardown_pair),
         cmocka_unit_test(test_open_refuses_bad_names_and_node_ids_clearly),
+        cmocka_unit_test(test_netlink_answer_of_a_controller_gives_state_counters_and_bus_offs),
+        cmocka_unit_test(test_netlink_without_device_stats_counts_bus_off_edges),
+        cmocka_unit_test(test_netlink_vcan_other_interfaces_and_malformed_answers),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
