@@ -8,6 +8,8 @@
 
 #include <stddef.h>
 
+#include "aes_cmac.h"
+#include "auth.h"
 #include "fmt.h"
 #include "fxmath.h"
 #include "planner.h"
@@ -812,6 +814,238 @@ static void profile_nav(scenario_t *s)
     print(s, line);
 }
 
+/* ------------------------------------------------------------ CMAC cost */
+
+static bool same_bytes(const uint8_t *a, const uint8_t *b, size_t n)
+{
+    for (size_t i = 0u; i < n; i++) {
+        if (a[i] != b[i]) {
+            return false;
+        }
+    }
+    return true;
+}
+
+/*
+ * The command authentication's crypto (aes_cmac.c, docs/security.md): the
+ * key set-up (cmac_key_init: once, at provisioning), one AES-128 block, and
+ * cmac_verify of the largest authenticated command (ObstacleSet:
+ * node || id || dlc || 8 data bytes || F = 15 bytes, one padded block, the
+ * 4-byte tag) with the right tag and with a tag wrong in its first or its
+ * last byte (a constant-time compare costs the same). Checked against
+ * RFC 4493 (the Thumb-2 build computes the right MAC) in both builds, timed
+ * with a counter.
+ */
+static int profile_cmac(scenario_t *s)
+{
+    static const uint8_t key[16] = {0x2b, 0x7e, 0x15, 0x16, 0x28, 0xae, 0xd2, 0xa6,
+                                    0xab, 0xf7, 0x15, 0x88, 0x09, 0xcf, 0x4f, 0x3c};
+    static const uint8_t rfc_msg[16] = {0x6b, 0xc1, 0xbe, 0xe2, 0x2e, 0x40, 0x9f, 0x96,
+                                        0xe9, 0x3d, 0x7e, 0x11, 0x73, 0x93, 0x17, 0x2a};
+    static const uint8_t rfc_tag[16] = {0x07, 0x0a, 0x16, 0xb4, 0x6b, 0x4d, 0x41, 0x44,
+                                        0xf7, 0x9b, 0xdd, 0x9d, 0xd0, 0x4a, 0x28, 0x7c};
+    static const uint8_t rfc_l[16] = {0x7d, 0xf7, 0x6b, 0x0c, 0x1a, 0xb8, 0x99, 0xb3,
+                                      0x3e, 0x42, 0xf0, 0x47, 0xb9, 0x1b, 0x54, 0x6f};
+    static const uint8_t obstacle_m[15] = {SCENARIO_NODE_ID, SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID, 8u,
+                                           0x05u, 0x00u, 0xc4u, 0x09u, 0x64u, 0x00u, 0xfau, 0x00u,
+                                           0x00u, 0x01u, 0x11u, 0x70u};
+    static cmac_key_t ck; /* static: off the stack, as the core keeps it in robot_t */
+    const scenario_io_t *io = s->io;
+    const uint32_t ov = s->bench.counter_overhead;
+    uint32_t c0 = io->counter_now != NULL ? io->counter_now(io->ctx) : 0u;
+    cmac_key_init(&ck, key);
+    const uint32_t init_cost = io->counter_now != NULL ? io->counter_now(io->ctx) - c0 - ov : 0u;
+
+    static const uint8_t zero[16] = {0u};
+    uint8_t block[16], tag[16];
+    c0 = io->counter_now != NULL ? io->counter_now(io->ctx) : 0u;
+    aes128_encrypt_block(&ck.aes, zero, block);
+    const uint32_t aes_cost = io->counter_now != NULL ? io->counter_now(io->ctx) - c0 - ov : 0u;
+    cmac_compute(&ck, rfc_msg, sizeof rfc_msg, tag);
+    if (!same_bytes(block, rfc_l, 16u) || !same_bytes(tag, rfc_tag, 16u)) {
+        fail(s, "cmac: AES or CMAC differs from RFC 4493");
+        return 1;
+    }
+
+    cmac_compute(&ck, obstacle_m, sizeof obstacle_m, tag);
+    uint32_t cost[3] = {0u, 0u, 0u};
+    bool ok[3];
+    for (unsigned k = 0u; k < 3u; k++) {
+        uint8_t t4[4] = {tag[0], tag[1], tag[2], tag[3]};
+        t4[0] ^= k == 1u ? 0x01u : 0u; /* wrong in the first byte */
+        t4[3] ^= k == 2u ? 0x80u : 0u; /* wrong in the last byte */
+        c0 = io->counter_now != NULL ? io->counter_now(io->ctx) : 0u;
+        ok[k] = cmac_verify(&ck, obstacle_m, sizeof obstacle_m, t4, sizeof t4);
+        cost[k] = io->counter_now != NULL ? io->counter_now(io->ctx) - c0 - ov : 0u;
+    }
+    if (!ok[0] || ok[1] || ok[2]) {
+        fail(s, "cmac: verify of the 15-byte command wrong");
+        return 1;
+    }
+    if (io->counter_now != NULL) {
+        static char line[240];
+        (void)fmt_format(line, sizeof line,
+                         "PROFILECMAC key_init=%u aes_block=%u verify_15=%u verify_15_bad_first=%u "
+                         "verify_15_bad_last=%u",
+                         (unsigned)init_cost, (unsigned)aes_cost, (unsigned)cost[0], (unsigned)cost[1],
+                         (unsigned)cost[2]);
+        print(s, line);
+    }
+    cmac_key_wipe(&ck);
+    return 0;
+}
+
+/* The freshness store of the authenticated run (hal.h): a RAM word, counted. */
+static uint32_t auth_store_value, auth_store_writes;
+
+static bool hal_freshness_load(void *ctx, uint32_t *reservation)
+{
+    (void)ctx;
+    *reservation = auth_store_value;
+    return auth_store_writes != 0u;
+}
+
+static bool hal_freshness_store(void *ctx, uint32_t reservation)
+{
+    (void)ctx;
+    auth_store_value = reservation;
+    auth_store_writes++;
+    return true;
+}
+
+/* ObstacleSet k and its Authenticator signed with F (docs/security.md: M =
+ * node || id || dlc || data || F big-endian, built here apart from auth.c);
+ * forge flips a MAC bit. */
+static void signed_obstacle(const cmac_key_t *ck, uint8_t k, uint32_t f, bool forge, can_frame_t *cmd,
+                            can_frame_t *au)
+{
+    struct swipenav_can_obstacle_set_t m = {k, OBSTACLE_CIRCLE, (int16_t)(1000 + 100 * k), -1500, 150u, 0u};
+    uint8_t msg[15], tag[16];
+    cmd->id = cmd_id(SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID);
+    cmd->dlc = (uint8_t)swipenav_can_obstacle_set_pack(cmd->data, &m, sizeof cmd->data);
+    msg[0] = SCENARIO_NODE_ID;
+    msg[1] = SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID;
+    msg[2] = cmd->dlc;
+    for (uint8_t i = 0u; i < 8u; i++) {
+        msg[3u + i] = cmd->data[i];
+    }
+    msg[11] = (uint8_t)(f >> 24);
+    msg[12] = (uint8_t)(f >> 16);
+    msg[13] = (uint8_t)(f >> 8);
+    msg[14] = (uint8_t)f;
+    cmac_compute(ck, msg, 3u + cmd->dlc + 4u, tag);
+    au->id = cmd_id(SWIPENAV_CAN_AUTHENTICATOR_FRAME_ID);
+    au->dlc = 8u;
+    au->data[0] = SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID;
+    au->data[1] = (uint8_t)f;
+    au->data[2] = (uint8_t)(f >> 8);
+    au->data[3] = (uint8_t)(f >> 16);
+    for (uint8_t i = 0u; i < 4u; i++) {
+        au->data[4u + i] = tag[i];
+    }
+    au->data[4] ^= forge ? 0x01u : 0u;
+}
+
+/* One command + Authenticator pair straight into robot_on_can_frame (no
+ * ring), each frame timed; the robot's answers drained after it. */
+static uint32_t deliver_pair(scenario_t *s, const can_frame_t *cmd, const can_frame_t *au, uint32_t *hold,
+                             uint32_t *verify)
+{
+    const scenario_io_t *io = s->io;
+    const uint32_t ov = s->bench.counter_overhead;
+    uint32_t c0 = io->counter_now != NULL ? io->counter_now(io->ctx) : 0u;
+    robot_on_can_frame(&s->robot, cmd);
+    const uint32_t c1 = io->counter_now != NULL ? io->counter_now(io->ctx) : 0u;
+    robot_on_can_frame(&s->robot, au);
+    const uint32_t c2 = io->counter_now != NULL ? io->counter_now(io->ctx) : 0u;
+    *hold = io->counter_now != NULL ? c1 - c0 - ov : 0u;
+    *verify = io->counter_now != NULL ? c2 - c1 - ov : 0u;
+    check_tx(s);
+    return *hold + *verify;
+}
+
+/*
+ * The authenticated robot (auth.c): the robot restarted with a key, then
+ * SCENARIO_AUTH_PAIRS signed ObstacleSets (the largest authenticated
+ * command, a 15-byte M) with F = 1, 2, ...: the first also persists the
+ * reservation; then a forged pair (bad MAC) and a replay. Each must do what
+ * docs/security.md says (accepted: the table grows, no reject; forged:
+ * auth_bad_mac; replay: auth_replayed); timed with a counter.
+ */
+#define SCENARIO_AUTH_PAIRS 8u
+static int phase_auth(scenario_t *s)
+{
+    static const uint8_t key[16] = {0x00, 0x01, 0x02, 0x03, 0x04, 0x05, 0x06, 0x07,
+                                    0x08, 0x09, 0x0a, 0x0b, 0x0c, 0x0d, 0x0e, 0x0f};
+    static cmac_key_t signer; /* the host's side */
+    auth_store_value = auth_store_writes = 0u;
+    s->hal.freshness_load = hal_freshness_load;
+    s->hal.freshness_store = hal_freshness_store;
+    if (robot_init(&s->robot, &s->cfg, &s->hal) != 0) {
+        fail(s, "auth: robot_init");
+        return 1;
+    }
+    const uint32_t c0 = s->io->counter_now != NULL ? s->io->counter_now(s->io->ctx) : 0u;
+    robot_provision_key(&s->robot, key);
+    const uint32_t provision = s->io->counter_now != NULL ? s->io->counter_now(s->io->ctx) - c0 : 0u;
+    cmac_key_init(&signer, key);
+    check_tx(s);
+
+    can_frame_t cmd, au;
+    robot_snapshot_t snap;
+    uint32_t hold, verify, first = 0u, rejects0 = s->tx_reject;
+    scenario_stat_t pair = {0u, 0u, 0u}, hold_st = {0u, 0u, 0u}, verify_st = {0u, 0u, 0u};
+    for (uint8_t k = 0u; k < SCENARIO_AUTH_PAIRS; k++) {
+        signed_obstacle(&signer, k, (uint32_t)k + 1u, false, &cmd, &au);
+        const uint32_t cost = deliver_pair(s, &cmd, &au, &hold, &verify);
+        if (k == 0u) {
+            first = cost;
+        } else {
+            stat_add(&pair, cost);
+            stat_add(&hold_st, hold);
+            stat_add(&verify_st, verify);
+        }
+        robot_get_snapshot(&s->robot, &snap);
+        if (s->tx_reject != rejects0 || snap.obstacle_count != (uint32_t)k + 1u) {
+            fail(s, "auth: a signed ObstacleSet was not applied");
+            return 1;
+        }
+    }
+    if (auth_store_writes != 1u || auth_store_value != 1u + AUTH_RESERVE_STEP) {
+        fail(s, "auth: the reservation was not persisted once, at F + 1024");
+        return 1;
+    }
+    signed_obstacle(&signer, 20u, SCENARIO_AUTH_PAIRS + 1u, true, &cmd, &au);
+    const uint32_t forged = deliver_pair(s, &cmd, &au, &hold, &verify);
+    if (s->tx_reject != rejects0 + 1u || s->last_reject_reason != REJECT_AUTH_BAD_MAC) {
+        fail(s, "auth: a forged MAC was not rejected auth_bad_mac");
+        return 1;
+    }
+    signed_obstacle(&signer, 21u, SCENARIO_AUTH_PAIRS, false, &cmd, &au);
+    const uint32_t replayed = deliver_pair(s, &cmd, &au, &hold, &verify);
+    robot_get_snapshot(&s->robot, &snap);
+    if (s->tx_reject != rejects0 + 2u || s->last_reject_reason != REJECT_AUTH_REPLAYED ||
+        snap.obstacle_count != SCENARIO_AUTH_PAIRS) {
+        fail(s, "auth: a replayed pair was not rejected auth_replayed");
+        return 1;
+    }
+    static char line[240];
+    (void)fmt_format(line, sizeof line, "AUTH pairs=%u accepted=%u forged=rejected replayed=rejected stores=%u",
+                     (unsigned)SCENARIO_AUTH_PAIRS, (unsigned)snap.obstacle_count, (unsigned)auth_store_writes);
+    print(s, line);
+    if (s->io->counter_now != NULL) {
+        (void)fmt_format(line, sizeof line,
+                         "PROFILEAUTH provision=%u pair_first=%u pair_max=%u pair_mean=%u hold_max=%u "
+                         "authenticator_max=%u forged_pair=%u replayed_pair=%u",
+                         (unsigned)(provision - s->bench.counter_overhead), (unsigned)first, (unsigned)pair.max,
+                         (unsigned)stat_mean(&pair), (unsigned)hold_st.max, (unsigned)verify_st.max,
+                         (unsigned)forged, (unsigned)replayed);
+        print(s, line);
+    }
+    cmac_key_wipe(&signer);
+    return 0;
+}
+
 /* ------------------------------------------------------------ guide plan cost */
 
 static void put_circle(obstacle_table_t *t, uint8_t i, int32_t x_mm, int32_t y_mm, int32_t r_mm)
@@ -993,10 +1227,16 @@ int scenario_run(scenario_t *s, const scenario_io_t *io)
         }
     }
     profile_nav(s);
+    if (profile_cmac(s) != 0) {
+        return 1;
+    }
     for (unsigned i = 0u; i < SCENARIO_PLAN_CASES; i++) {
         if (phase_guide(s, i, &s->plan[i]) != 0) {
             return 1;
         }
+    }
+    if (phase_auth(s) != 0) {
+        return 1;
     }
     print(s, "RESULT PASS");
     return 0;
