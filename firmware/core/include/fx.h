@@ -25,9 +25,9 @@ typedef int32_t fx_t;      /* Q16.16 */
 typedef int32_t fx_unit_t; /* Q2.30 */
 
 #define FX_FRAC_BITS 16
-#define FX_ONE ((fx_t)1 << FX_FRAC_BITS)
+#define FX_ONE ((fx_t)65536)                 /* 1 << FX_FRAC_BITS */
 #define FX_UNIT_FRAC_BITS 30
-#define FX_UNIT_ONE ((fx_unit_t)1 << FX_UNIT_FRAC_BITS)
+#define FX_UNIT_ONE ((fx_unit_t)0x40000000) /* 1 << FX_UNIT_FRAC_BITS */
 
 /* Compile-time constant from a decimal literal: FX_CONST(0.4) is folded by the
  * compiler to an integer, so no floating point reaches the object code. Use it

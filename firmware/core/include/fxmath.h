@@ -101,9 +101,11 @@ FX_INLINE uint32_t fx_recip32_norm(uint32_t d, int *e)
     uint32_t dn = d << n;                                   /* t in Q0.32 */
     uint32_t z = (uint32_t)fx_recip_table[(dn >> 24) - 128u] << 15; /* Q2.30 */
     uint32_t tz = (uint32_t)(((uint64_t)dn * z) >> 32);     /* t z, Q2.30 */
-    z = (uint32_t)(((uint64_t)z * (0x80000000u - tz)) >> 30);
+    uint32_t two_tz = 0x80000000u - tz;                     /* 2 - t z, Q2.30 */
+    z = (uint32_t)(((uint64_t)z * two_tz) >> 30);
     tz = (uint32_t)(((uint64_t)dn * z) >> 32);
-    z = (uint32_t)(((uint64_t)z * (0x80000000u - tz)) >> 30);
+    two_tz = 0x80000000u - tz;
+    z = (uint32_t)(((uint64_t)z * two_tz) >> 30);
     *e = 62 - n;
     return z;
 }
@@ -131,10 +133,12 @@ FX_INLINE uint32_t fx_rsqrt_t32(uint32_t t32)
     uint32_t y = (uint32_t)fx_rsqrt_table[(t32 >> 24) - 64u] << 15; /* Q2.30 */
     uint32_t ty = (uint32_t)(((uint64_t)t32 * y) >> 32);    /* t y, Q2.30 */
     uint32_t tyy = (uint32_t)(((uint64_t)ty * y) >> 30);    /* t y^2, Q2.30 */
-    y = (uint32_t)(((uint64_t)y * (0xC0000000u - tyy)) >> 31);
+    uint32_t three_tyy = 0xC0000000u - tyy;                 /* 3 - t y^2, Q2.30 */
+    y = (uint32_t)(((uint64_t)y * three_tyy) >> 31);
     ty = (uint32_t)(((uint64_t)t32 * y) >> 32);
     tyy = (uint32_t)(((uint64_t)ty * y) >> 30);
-    return (uint32_t)(((uint64_t)y * (0xC0000000u - tyy)) >> 31);
+    three_tyy = 0xC0000000u - tyy;
+    return (uint32_t)(((uint64_t)y * three_tyy) >> 31);
 }
 
 FX_INLINE uint32_t fx_rsqrt64_norm(uint64_t s, int *h, uint32_t *t32_out)

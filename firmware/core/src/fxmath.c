@@ -18,6 +18,8 @@
  */
 #include "fxmath.h"
 
+#include <stdbool.h>
+
 /* 1/sqrt(t) at the midpoints of [1/4, 1) cut into 192 intervals of 1/256,
  * Q1.15 unsigned: entry i = round(2^15 / sqrt((64 + i + 0.5) / 256)).
  * Relative error of the guess over its interval <= 2^-8.5. */
@@ -87,14 +89,14 @@ fx_t fx_div(fx_t a, fx_t b)
 {
     uint64_t ua = a < 0 ? (uint64_t)0 - (uint64_t)(int64_t)a : (uint64_t)a;
     uint64_t ub = b < 0 ? (uint64_t)0 - (uint64_t)(int64_t)b : (uint64_t)b;
-    int neg = (a < 0) != (b < 0);
+    bool neg = (a < 0) != (b < 0);
     uint64_t q;
     if (ub == 0u) {
         return a < 0 ? INT32_MIN : INT32_MAX;
     }
     q = ((ua << 16) + (ub >> 1)) / ub;
     if (neg) {
-        return q >= (uint64_t)1 << 31 ? INT32_MIN : (fx_t)(0 - (int64_t)q);
+        return q >= (uint64_t)1 << 31 ? INT32_MIN : (fx_t)(-(int64_t)q);
     }
     return q > (uint64_t)INT32_MAX ? INT32_MAX : (fx_t)q;
 }
@@ -189,7 +191,7 @@ fx_t fx_atan2(int32_t y, int32_t x)
 {
     uint32_t ax = x < 0 ? 0u - (uint32_t)x : (uint32_t)x;
     uint32_t ay = y < 0 ? 0u - (uint32_t)y : (uint32_t)y;
-    int swap = ay > ax;
+    bool swap = ay > ax;
     uint32_t mn = swap ? ax : ay;
     uint32_t mx = swap ? ay : ax;
     int64_t num;
@@ -267,6 +269,8 @@ fx_t fx_wrap_angle(fx_t a)
         r -= TWO_PI_Q40;
     } else if (r <= -PI_Q40) {
         r += TWO_PI_Q40;
+    } else {
+        /* already in (-pi, pi] 2^40 */
     }
     /* r in (-pi, pi] 2^40 -> [-205887, 205887] after rounding */
     return (fx_t)((r + ((int64_t)1 << 23)) >> 24);
@@ -314,9 +318,9 @@ void fx_sincos(fx_t angle, fx_unit_t *sin_out, fx_unit_t *cos_out)
     uint32_t p = (uint32_t)(((uint64_t)(int64_t)angle * TURN_PER_RAD_Q32 + 0x80000000u) >> 32);
     uint32_t quadrant = p >> 30;
     uint32_t f = p & 0x3FFFFFFFu;             /* fraction of the quadrant, Q0.30 */
-    int reflect = f > 0x20000000u;
+    bool reflect = f > 0x20000000u;
     uint32_t zq = reflect ? 0x40000000u - f : f;   /* [0, 2^29] */
-    uint32_t theta = (uint32_t)(((uint64_t)zq * HALF_PI_Q31 + (1u << 28)) >> 29); /* Q0.32 */
+    uint32_t theta = (uint32_t)(((uint64_t)zq * HALF_PI_Q31 + ((uint64_t)1 << 28)) >> 29); /* Q0.32 */
     uint32_t x = (uint32_t)(((uint64_t)theta * theta) >> 32);                    /* Q0.32 */
     int32_t acc;
     int32_t s, c, sq, cq;

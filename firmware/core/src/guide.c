@@ -42,7 +42,7 @@ int32_t guide_units(fx_t x)
     return (int32_t)(((int64_t)x + 32) >> 6);
 }
 
-static int64_t abs64(int64_t v)
+static int64_t guide_abs64(int64_t v)
 {
     return v < 0 ? -v : v;
 }
@@ -60,8 +60,8 @@ static int64_t div_sqrt2(int64_t n)
 
 int32_t guide_octagon_distance(const obstacle_t *ob, int32_t px, int32_t py)
 {
-    const int64_t ax = abs64((int64_t)px - guide_units(ob->x_m));
-    const int64_t ay = abs64((int64_t)py - guide_units(ob->y_m));
+    const int64_t ax = guide_abs64((int64_t)px - guide_units(ob->x_m));
+    const int64_t ay = guide_abs64((int64_t)py - guide_units(ob->y_m));
     int64_t od;
     if (ob->shape == (uint8_t)OBSTACLE_CIRCLE) {
         od = max64(max64(ax, ay), div_sqrt2(ax + ay)) - guide_units(ob->half_x_m);
@@ -89,7 +89,7 @@ void guide_octagon_vertex(const guide_oct_t *o, unsigned k, int32_t *x, int32_t 
 
 static bool strictly_inside(const guide_oct_t *o, int32_t px, int32_t py)
 {
-    const int64_t ax = abs64((int64_t)px - o->cx), ay = abs64((int64_t)py - o->cy);
+    const int64_t ax = guide_abs64((int64_t)px - o->cx), ay = guide_abs64((int64_t)py - o->cy);
     return ax < (int64_t)o->a - GUIDE_PLAN_EPS && ay < (int64_t)o->b - GUIDE_PLAN_EPS &&
            ax + ay < (int64_t)o->c - GUIDE_PLAN_EPS;
 }
@@ -153,7 +153,7 @@ static bool tangent_at(const guide_work_t *w, unsigned n, int64_t dx, int64_t dy
 
 static uint32_t length_units(int64_t dx, int64_t dy)
 {
-    return fx_isqrt64((uint64_t)(dx * dx) + (uint64_t)(dy * dy));
+    return fx_isqrt64(((uint64_t)dx * (uint64_t)dx) + ((uint64_t)dy * (uint64_t)dy));
 }
 
 static uint32_t sat_add_u32(uint32_t a, uint32_t b)
@@ -293,13 +293,13 @@ static int astar_step(guide_work_t *w)
         dy = (int64_t)w->y[v] - w->y[u];
         /* isqrt(dx^2 + dy^2) >= max(|dx|, |dy|): when even that bound gives
          * no shorter way to v, skip the tangency tests and the root */
-        if ((uint64_t)w->g[u] + (uint64_t)max64(abs64(dx), abs64(dy)) >= w->g[v]) {
+        if ((uint64_t)w->g[u] + (uint64_t)max64(guide_abs64(dx), guide_abs64(dy)) >= w->g[v]) {
             continue;
         }
         if ((u >= 2u && !tangent_at(w, u, dx, dy)) || (v >= 2u && !tangent_at(w, v, -dx, -dy))) {
             continue;
         }
-        if ((uint64_t)w->g[u] + (uint64_t)(abs64(dx) + abs64(dy)) < w->g[v]) {
+        if ((uint64_t)w->g[u] + (uint64_t)guide_abs64(dx) + (uint64_t)guide_abs64(dy) < w->g[v]) {
             /* isqrt <= |dx| + |dy|: the way through u is shorter for sure,
              * so the blocking test goes first and the root only if free */
             if (any_blocks(w, u, v)) {
@@ -444,6 +444,8 @@ bool guide_step(const guide_job_t *job, guide_work_t *work, guide_path_t *out, g
             *result = GUIDE_OK;
             work->phase = GUIDE_PHASE_DONE;
             return true;
+        } else {
+            /* the narrower way found nothing better: level 1's result */
         }
         *result = work->have1 ? GUIDE_OK : GUIDE_NO_PATH;
         work->phase = GUIDE_PHASE_DONE;

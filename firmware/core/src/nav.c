@@ -47,7 +47,7 @@ static void update_clearance(nav_sense_t *s)
 {
     s->clearance_m = NAV_CLEARANCE_NONE_M;
     for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
-        if ((s->near & (1u << i)) != 0u && s->c_m[i] < s->clearance_m) {
+        if ((s->near & ((uint32_t)1 << i)) != 0u && s->c_m[i] < s->clearance_m) {
             s->clearance_m = s->c_m[i];
         }
     }
@@ -56,7 +56,7 @@ static void update_clearance(nav_sense_t *s)
 void nav_sense_forget(nav_sense_t *s, unsigned i)
 {
     if (i < PLANNER_MAX_OBSTACLES) {
-        s->near &= ~(1u << i);
+        s->near &= ~((uint32_t)1 << i);
         update_clearance(s);
     }
 }
@@ -78,7 +78,7 @@ void nav_sense_range(const obstacle_table_t *table, fx_vec2_t pos, fx_t body_rad
         int64_t hx, hy;
         fx_unit_vec2_t n;
         fx_t c;
-        out->near &= ~(1u << i);
+        out->near &= ~((uint32_t)1 << i);
         if (!ob->used) {
             continue;
         }
@@ -115,7 +115,7 @@ fx_t nav_floor_speed(const nav_sense_t *s, fx_t v0, fx_unit_t cos_th, fx_unit_t 
     }
     for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
         int64_t k, h, ah;
-        if ((s->near & (1u << i)) == 0u) {
+        if ((s->near & ((uint32_t)1 << i)) == 0u) {
             continue;
         }
         k = -(((int64_t)s->n[i].x * cos_th + (int64_t)s->n[i].y * sin_th) >> 30);
@@ -196,7 +196,7 @@ bool nav_background(nav_t *nav)
 static fx_t dist_fx(fx_vec2_t a, fx_vec2_t b)
 {
     const int64_t dx = clamp30((int64_t)a.x - b.x), dy = clamp30((int64_t)a.y - b.y);
-    return sat32((int64_t)fx_isqrt64((uint64_t)(dx * dx) + (uint64_t)(dy * dy)));
+    return sat32((int64_t)fx_isqrt64(((uint64_t)dx * (uint64_t)dx) + ((uint64_t)dy * (uint64_t)dy)));
 }
 
 static void install_result(nav_t *nav)
@@ -247,8 +247,10 @@ static void switch_waypoints(nav_t *nav, fx_vec2_t p)
 }
 
 /* Angle of an int64 vector (any scale): a common shift brings it to int32. */
-static fx_t angle_of(int64_t x, int64_t y)
+static fx_t angle_of(int64_t x_in, int64_t y_in)
 {
+    int64_t x = x_in;
+    int64_t y = y_in;
     while (abs64(x) >= ((int64_t)1 << 30) || abs64(y) >= ((int64_t)1 << 30)) {
         x /= 2;
         y /= 2;
@@ -280,7 +282,7 @@ static fx_t direction(const nav_t *nav, const nav_input_t *in, fx_vec2_t target)
         for (unsigned i = 0; i < PLANNER_MAX_OBSTACLES; i++) {
             const fx_t c = in->sense->c_m[i];
             int64_t inv, m, t;
-            if ((in->sense->near & (1u << i)) == 0u || c >= in->params->target_m) {
+            if ((in->sense->near & ((uint32_t)1 << i)) == 0u || c >= in->params->target_m) {
                 continue; /* bounded: nothing beyond the influence distance */
             }
             inv = recip_q16(c > NAV_C_MIN_M ? c : NAV_C_MIN_M); /* <= 100 -> < 2^23 */
@@ -315,7 +317,7 @@ nav_state_t nav_step(nav_t *nav, const nav_input_t *in, follower_output_t *out)
     if (nav->job_state == NAV_JOB_DONE) {
         install_result(nav);
     }
-    if (nav->state == NAV_UNREACHABLE) {
+    if (nav->state == (uint8_t)NAV_UNREACHABLE) {
         return NAV_UNREACHABLE;
     }
     if (nav->request && nav->job_state == NAV_JOB_IDLE) {

@@ -80,16 +80,16 @@
 
 /* 2 pi in Q4.60 = round(2 pi 2^60); also pi in Q3.61. */
 #define TWO_PI_Q60 ((int64_t)7244019458077122842LL)
-#define X_ACC_LIMIT (INT64_MAX - ((int64_t)1 << 57))
+#define X_ACC_LIMIT (INT64_MAX - (int64_t)0x0200000000000000) /* 2^63 - 1 - 2^57 */
 
 static uint64_t mag64(int64_t v)
 {
     return v < 0 ? (uint64_t)0 - (uint64_t)v : (uint64_t)v;
 }
 
-int64_t odometry_mul_shr(int64_t a, int64_t b, unsigned s)
+int64_t odometry_mul_shr(int64_t a, int64_t b, unsigned s_in)
 {
-    const int neg = (a < 0) != (b < 0);
+    const bool neg = (a < 0) != (b < 0);
     const uint64_t ua = mag64(a), ub = mag64(b);
     const uint64_t a0 = ua & 0xFFFFFFFFu, a1 = ua >> 32;
     const uint64_t b0 = ub & 0xFFFFFFFFu, b1 = ub >> 32;
@@ -98,11 +98,14 @@ int64_t odometry_mul_shr(int64_t a, int64_t b, unsigned s)
     uint64_t lo = (mid << 32) | (p00 & 0xFFFFFFFFu);
     uint64_t hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
     uint64_t res;
+    unsigned s = s_in;
 
     if (s < 1u) {
         s = 1u;
     } else if (s > 126u) {
         s = 126u;
+    } else {
+        /* in range */
     }
     /* + 2^(s-1): round half away from zero on the magnitude. */
     if (s - 1u < 64u) {
@@ -136,7 +139,8 @@ static int32_t wrap_diff(uint32_t a, uint32_t b)
     if (d <= (uint32_t)INT32_MAX) {
         return (int32_t)d;
     }
-    return -(int32_t)(~d) - 1;
+    const uint32_t nd = ~d; /* = -d - 1 in [0, 2^31) */
+    return -(int32_t)nd - 1;
 }
 
 static fx_t sat_fx(int64_t v)
@@ -168,9 +172,11 @@ static int64_t shr_round(int64_t v, unsigned s)
 {
     const uint64_t half = (uint64_t)1 << (s - 1u);
     if (v >= 0) {
-        return (int64_t)(((uint64_t)v + half) >> s);
+        const uint64_t q = ((uint64_t)v + half) >> s;
+        return (int64_t)q;
     }
-    return -(int64_t)((mag64(v) + half) >> s);
+    const uint64_t q = (mag64(v) + half) >> s;
+    return -(int64_t)q;
 }
 
 /* round(a * b / 2^64), half away from zero, for |a| < 2^63 and b < 2^63:
@@ -187,7 +193,8 @@ static int64_t mul_q64_round(int64_t a, uint64_t b)
     const uint64_t p10 = (uint64_t)a1 * b0, p11 = (uint64_t)a1 * b1;
     /* bits 32..95 of the product: < 3 * 2^32, no overflow */
     const uint64_t mid = (p00 >> 32) + (uint32_t)p01 + (uint32_t)p10;
-    const uint64_t hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32) + (((uint32_t)mid) >> 31);
+    const uint32_t carry = ((uint32_t)mid) >> 31; /* bit 63 of the product */
+    const uint64_t hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32) + carry;
     return a < 0 ? -(int64_t)hi : (int64_t)hi;
 }
 
@@ -266,14 +273,16 @@ static void derive(odometry_t *odo, const odometry_params_t *p)
     /* 2 pi 2^61 = 2 * TWO_PI_Q60 < 2^64 (uint64) */
     odo->k_turn = ((uint64_t)TWO_PI_Q60 * 2u + (uint64_t)odo->turn_den / 2u) / (uint64_t)odo->turn_den;
     /* pi r 2^56: r_fx * (2 pi 2^60) / 2^21 = r * pi * 2^56 */
-    odo->k_pos = (odometry_mul_shr(p->wheel_radius_m, TWO_PI_Q60, 21u) + cpr / 2u) / cpr;
+    const int64_t cpr64 = (int64_t)cpr;
+    odo->k_pos = (odometry_mul_shr(p->wheel_radius_m, TWO_PI_Q60, 21u) + (cpr64 / 2)) / cpr64;
     /* 2 pi 1000 2^48 / (cpr N) = (2 pi 2^60) * 1000 / 2^12 / (cpr N) */
-    odo->k_speed = (odometry_mul_shr(TWO_PI_Q60, 1000, 12u) + (cpr * ODOMETRY_SPEED_WINDOW) / 2u) /
-                   ((int64_t)cpr * ODOMETRY_SPEED_WINDOW);
+    /* cpr N <= 2^25: the same in 32 or 64 bits */
+    const int64_t cpr_n = cpr64 * (int64_t)ODOMETRY_SPEED_WINDOW;
+    odo->k_speed = (odometry_mul_shr(TWO_PI_Q60, 1000, 12u) + (cpr_n / 2)) / cpr_n;
     odo->speed_lim = ((uint64_t)INT32_MAX << 32) / (uint64_t)odo->k_speed;
     /* r / L in Q32.32: r_fx 2^32 / L_fx <= 2^48, >= 2^12 */
-    odo->k_omega = (((uint64_t)(uint32_t)p->wheel_radius_m << 32) + (uint32_t)p->wheel_base_m / 2u) /
-                   (uint32_t)p->wheel_base_m;
+    const uint64_t base = (uint32_t)p->wheel_base_m;
+    odo->k_omega = (((uint64_t)(uint32_t)p->wheel_radius_m << 32) + (base / 2u)) / base;
     odo->omega_lim = ((uint64_t)INT32_MAX << 32) / odo->k_omega;
     odo->derived_for = *p;
     odo->derived_valid = true;
@@ -282,7 +291,7 @@ static void derive(odometry_t *odo, const odometry_params_t *p)
 void odometry_init(odometry_t *odo, uint32_t count_r, uint32_t count_l)
 {
     unsigned i;
-    memset(odo, 0, sizeof(*odo));
+    (void)memset(odo, 0, sizeof(*odo));
     odo->last_r = count_r;
     odo->last_l = count_l;
     for (i = 0; i < ODOMETRY_SPEED_WINDOW; i++) {
@@ -339,6 +348,8 @@ void odometry_update(odometry_t *odo, const odometry_params_t *params,
             h -= odo->turn_den;
         } else if (h < 0) {
             h += odo->turn_den;
+        } else {
+            /* already in [0, turn_den) */
         }
         if (h >= odo->turn_den || h < 0) {
             h %= odo->turn_den;
@@ -356,6 +367,8 @@ void odometry_update(odometry_t *odo, const odometry_params_t *params,
             dth -= FX_TWO_PI;
         } else if (dth <= -FX_PI) {
             dth += FX_TWO_PI;
+        } else {
+            /* already in (-pi, pi] */
         }
         theta_mid = fx_wrap_angle((fx_t)((int64_t)theta_prev + dth / 2));
     }

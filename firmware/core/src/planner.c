@@ -106,15 +106,15 @@ typedef struct {
 } weight_t;
 
 /* false for w == 0 (the terms vanish). The sign is applied by the caller. */
-static int weight_split(fx_t w, weight_t *out)
+static bool weight_split(fx_t w, weight_t *out)
 {
     uint32_t a = w < 0 ? 0u - (uint32_t)w : (uint32_t)w;
     if (a == 0u) {
-        return 0;
+        return false;
     }
     out->m = a << fx_clz32(a);
     out->e_add = 33 - fx_clz32(a);
-    return 1;
+    return true;
 }
 
 /* Reduce an exact int64 difference vector (|components| < 2^32) to int32
@@ -134,7 +134,9 @@ static inline int reduce_vec(int64_t ex, int64_t ey, int32_t *ox, int32_t *oy)
 /* |e|^2 <= 2 * 2^62 = 2^63: fits uint64. */
 static inline uint64_t norm2(int32_t ex, int32_t ey)
 {
-    return (uint64_t)((int64_t)ex * ex) + (uint64_t)((int64_t)ey * ey);
+    const int64_t sx = (int64_t)ex * ex;
+    const int64_t sy = (int64_t)ey * ey;
+    return (uint64_t)sx + (uint64_t)sy;
 }
 
 /* u = e / |e| in Q2.30, given y, h of fx_rsqrt64_norm(|e|^2).
@@ -153,7 +155,8 @@ HOT void unit_vec(int32_t ex, int32_t ey, uint32_t y, int h, int32_t *ux, int32_
     /* y < 2^31 (fxmath.h, tested): y - (y >> 31) is y, and would map a 2^31
      * to 2^31 - 1; as an int32 the products are signed 32x32 (SMULL) */
     {
-        int32_t yi = (int32_t)(y - (y >> 31));
+        const uint32_t ym = y - (y >> 31);
+        int32_t yi = (int32_t)ym;
         *ux = (int32_t)(((int64_t)bx * yi) >> 31);
         *uy = (int32_t)(((int64_t)by * yi) >> 31);
     }
@@ -251,7 +254,7 @@ HOT void circle_term_e(int32_t ex, int32_t ey, int sigma, uint32_t r, const weig
 {
     int32_t ux, uy;
     int h, nn, np, ezn;
-    uint32_t t32, y, big_r, rs, zn, big_p, rr = r >> sigma;
+    uint32_t t32, y, big_r, rs, big_q, zn, big_p, rr = r >> sigma;
     uint64_t s = norm2(ex, ey), n_num, prod;
     uint32_t rd = rr + (DMIN_RAW >> sigma);          /* < 2^31 + 66 */
     if (s < (uint64_t)rd * rd) {
@@ -277,7 +280,8 @@ HOT void circle_term_e(int32_t ex, int32_t ey, int sigma, uint32_t r, const weig
     n_num = s - (uint64_t)rr * rr;
     nn = fx_clz64(n_num);
     zn = fx_recip32_norm((uint32_t)((n_num << nn) >> 32), &ezn);
-    prod = (uint64_t)(big_r + rs) * zn;
+    big_q = big_r + rs;
+    prod = (uint64_t)big_q * zn;
     {
         /* prod in (2^60, 2^63): hi word >= 2^28, np = clz(hi) in 1..3;
          * P = prod >> (33 - np) from the two words with 32-bit shifts */
@@ -293,11 +297,12 @@ HOT void circle_term_e(int32_t ex, int32_t ey, int sigma, uint32_t r, const weig
  * domain, checked once per call), no undefined behaviour otherwise. */
 static inline int32_t wrap_sub(int32_t a, int32_t b)
 {
-    return (int32_t)((uint32_t)a - (uint32_t)b);
+    const uint32_t d = (uint32_t)a - (uint32_t)b;
+    return (int32_t)d;
 }
 
 /* |v| < 2^30: the fast-path coordinate domain (+-16384 m). */
-static inline int in_domain(int32_t v)
+static inline bool in_domain(int32_t v)
 {
     return (uint32_t)v + PLANNER_NEAR_LIMIT < 2u * PLANNER_NEAR_LIMIT;
 }
@@ -334,7 +339,7 @@ static inline int32_t box_axis32(int32_t d, int32_t half)
 static inline int64_t box_axis_offset(int32_t p, int32_t c, int32_t half)
 {
     int64_t d = (int64_t)p - c;
-    int64_t hh = half > 0 ? half : 0;
+    int64_t hh = half > 0 ? (int64_t)half : 0;
     if (d > hh) {
         return d - hh;
     }
@@ -401,7 +406,7 @@ void obstacle_table_clear(obstacle_table_t *table)
     table->far_count = 0;
 }
 
-static int entry_is_far(const obstacle_t *e)
+static bool entry_is_far(const obstacle_t *e)
 {
     return e->used && !(in_domain(e->x_m) && in_domain(e->y_m));
 }
@@ -501,11 +506,11 @@ bool planner_direction(const obstacle_table_t *table, fx_vec2_t goal, fx_t w_g,
     bf_term_t terms[PLANNER_MAX_OBSTACLES];
     bf_term_t goal_term = {0, 0, 0};   /* set when have_goal; zeroed so no path reads garbage */
     unsigned nt = 0;
-    int have_goal = 0;
+    bool have_goal = false;
     int emax = -100000;
     weight_t w;
     int64_t ax = 0, ay = 0, ox = 0, oy = 0;
-    int fast;
+    bool fast;
 
     if (goal.x == pos.x && goal.y == pos.y) {
         return false;                    /* on the goal: grad P_g undefined */
@@ -524,7 +529,7 @@ bool planner_direction(const obstacle_table_t *table, fx_vec2_t goal, fx_t w_g,
             goal_term.y = -goal_term.y;
         }
         emax = goal_term.e;
-        have_goal = 1;
+        have_goal = true;
     }
     /* eq. (9): repulsion from every obstacle, +w_o away_i / d_i^2 */
     if (weight_split(w_o, &w)) {

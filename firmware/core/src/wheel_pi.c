@@ -36,6 +36,7 @@
 #include <stdint.h>
 
 #define WHEEL_PI_TICKS_PER_S 1000
+#define WHEEL_PI_HALF_TICKS 500u /* WHEEL_PI_TICKS_PER_S / 2, for rounding */
 #if WHEEL_PI_TICKS_PER_S != 1000
 #error "udiv_1000() below divides by 1000: change it with the tick rate"
 #endif
@@ -73,9 +74,9 @@ static uint64_t udiv_1000(uint64_t x)
 static int64_t div_ticks(int64_t x)
 {
     if (x >= 0) {
-        return (int64_t)udiv_1000((uint64_t)x + WHEEL_PI_TICKS_PER_S / 2);
+        return (int64_t)udiv_1000((uint64_t)x + WHEEL_PI_HALF_TICKS);
     }
-    return -(int64_t)udiv_1000((uint64_t)0 - (uint64_t)x + WHEEL_PI_TICKS_PER_S / 2);
+    return -(int64_t)udiv_1000((uint64_t)0 - (uint64_t)x + WHEEL_PI_HALF_TICKS);
 }
 
 void wheel_pi_reset(wheel_pi_t *pi)
@@ -95,6 +96,8 @@ fx_t wheel_pi_step(wheel_pi_t *pi, const wheel_pi_params_t *params,
         e = INT32_MAX;
     } else if (e < -(int64_t)INT32_MAX) {
         e = -(int64_t)INT32_MAX;
+    } else {
+        /* fits int32 */
     }
 
     /* e is clamped to int32: both products are 32x32 -> 64 (SMULL) */
@@ -105,6 +108,8 @@ fx_t wheel_pi_step(wheel_pi_t *pi, const wheel_pi_params_t *params,
         i_new = u_max;
     } else if (i_new < -u_max) {
         i_new = -u_max;
+    } else {
+        /* within the limit */
     }
 
     int64_t u = u_p + i_new;
@@ -126,6 +131,8 @@ fx_t wheel_pi_step(wheel_pi_t *pi, const wheel_pi_params_t *params,
         u = u_max;
     } else if (u < -u_max) {
         u = -u_max;
+    } else {
+        /* within the limit */
     }
     return q32_to_fx(u);
 }
