@@ -39,10 +39,10 @@ def mac4(key: bytes, node_id: int, command_id: int, data: bytes, freshness: int)
 
 
 def rebuild_freshness(low24: int, last: int) -> int:
-    """The F with F mod 2^24 = low24 and last - 2^23 < F <= last + 2^23 (may
+    """The F with F mod 2^24 = low24 and last - 2^23 <= F < last + 2^23 (may
     fall outside 0..2^32-1, which the caller rejects)."""
-    top = last + (1 << (_F_BITS - 1))
-    return top - ((top - low24) % (1 << _F_BITS))
+    bottom = last - (1 << (_F_BITS - 1))
+    return bottom + ((low24 - bottom) % (1 << _F_BITS))
 
 
 class AuthReceiver:
@@ -91,7 +91,8 @@ class AuthReceiver:
         return command
 
     def tick(self, tick: int) -> None:
-        """Robot tick: a command held for AUTH_HOLD_TICKS is rejected."""
-        if self.held is not None and tick - self.held[1] >= AUTH_HOLD_TICKS:
+        """Robot tick: a command held for AUTH_HOLD_TICKS ticks, the tick it
+        arrived in the first, is rejected (at tick arrival + 19)."""
+        if self.held is not None and tick - self.held[1] + 1 >= AUTH_HOLD_TICKS:
             self.held = None
             self.rejects["auth_missing"] += 1

@@ -293,8 +293,9 @@ def test_freshness_is_rebuilt_within_half_the_24_bit_window() -> None:
     assert rebuild_freshness(1, 0) == 1
     assert rebuild_freshness(0x000005, 0x00FFFFF0) == 0x01000005    # wrapped low bits
     assert rebuild_freshness(0xFFFFF0, 0x01000005) == 0x00FFFFF0    # an older value
-    assert rebuild_freshness(0x800000, 0) == 0x800000                # last + 2^23 still ahead
-    assert rebuild_freshness(0x800001, 0) == 0x800001 - (1 << 24)    # beyond: behind (negative: bad_mac)
+    assert rebuild_freshness(0x7FFFFF, 0) == 0x7FFFFF                # last + 2^23 - 1 still ahead
+    assert rebuild_freshness(0x800000, 0) == -(1 << 23)              # last - 2^23: behind (negative: bad_mac)
+    assert rebuild_freshness(0x800000, 1 << 24) == 1 << 23           # last - 2^23 is in the window
 
 
 def test_the_reference_receiver_passes_only_fresh_verified_commands(tmp_path: Path) -> None:
@@ -311,3 +312,112 @@ def test_the_reference_receiver_passes_only_fresh_verified_commands(tmp_path: Pa
     assert passed == ["SetWeights", "SetNavParams", "SetGoal", "SetWeights"]
     assert dict(rx.rejects) == {"auth_bad_mac": 1, "auth_missing": 1, "auth_replayed": 1}
     assert rx.last == 4
+
+
+# ---------------------------------------------------------------- through the SIL
+# w_o 2.0 (not the default 1.0) and an obstacle beside the path, so a changed w_o shows in the path too
+RUN: dict[str, Any] = {
+    "name": "keyed", "duration_s": 5.0, "stop_at_goal": False, "goal": {"x": 1.5, "y": 0.0},
+    "weights": {"w_g": 40.0, "w_o": 2.0}, "obstacles": [{"shape": "circle", "x": 0.75, "y": 0.6, "radius": 0.1}],
+    "timeline": [{"t": 0.5, "heartbeat": 0}, {"t": 0.8, "heartbeat": 1}, {"t": 1.0, "w_o": 1.5},
+                 {"t": 1.1, "heartbeat": 2}, {"t": 1.4, "heartbeat": 3}],
+}
+
+
+def run_both(sc: S.Scenario, out: Path, sil: Path, trace_every: int = 10):
+    compiled = S.compile_scenario(sc, out)
+    return run_sil(compiled, out, sil=sil, trace_every=trace_every), run_reference(compiled, out,
+                                                                                 trace_every=trace_every)
+
+
+def rejects_in(tx_log: Path, node: int = 1) -> list[tuple[float, int, str]]:
+    out = []
+    for msg in can.LogReader(str(tx_log)):
+        d = protocol.decode(msg, decode_choices=True)
+        if d is not None and d.name == "CommandReject" and d.node_id == node:
+            out.append((round(msg.timestamp, 3), int(d.signals["rejected_id"]), str(d.signals["reason"])))
+    return out
+
+
+def test_a_keyed_run_is_the_open_run_tick_for_tick(tmp_path: Path, sil_binary: Path) -> None:
+    open_sil, open_ref = run_both(S.parse_scenario(RUN, "open"), tmp_path / "open", sil_binary)
+    keyed_sc = S.parse_scenario({**RUN, "security": {"key": KEY_HEX}}, "keyed")
+    keyed_sil, keyed_ref = run_both(keyed_sc, tmp_path / "keyed", sil_binary)
+    assert np.array_equal(keyed_sil.trace.data, open_sil.trace.data)  # authentication changes no physics
+    assert np.array_equal(keyed_ref.trace.data, open_ref.trace.data)
+    assert compare_traces(keyed_sil.trace, keyed_ref.trace).max_deviation_m < 0.002
+    assert (keyed_sil.trace.col("state") == 2).any()                   # it reaches the goal
+    w = keyed_sil.trace.col("w_o")[keyed_sil.trace.col("t_s") > 1.05]
+    assert w[0] == pytest.approx(1.5, abs=1e-3)                        # the signed SetWeights applied
+    assert command_rejects(keyed_sil.tx_log, 1) == {} and keyed_ref.auth_rejects == {}
+
+
+def test_forged_unsigned_and_replayed_commands_are_rejected_and_change_nothing(
+        tmp_path: Path, sil_binary: Path, scenario_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    src = scenario_dir / "auth_attacks.toml"
+    out = tmp_path / "attacks"
+    assert cli_main(["run", str(src), "-o", str(out), "--engine", "both", "--sil", str(sil_binary),
+                     "--trace-every", "1"]) == 0
+    capsys.readouterr()
+    doc = __import__("json").loads((out / "metrics.json").read_text())
+    want = {"auth_bad_mac": 3, "auth_missing": 1, "auth_replayed": 1}
+    assert doc["engines"]["sil"]["rejects"] == want             # the scenario result names the reasons
+    assert doc["engines"]["reference"]["auth_rejects"] == want  # and the reference model agrees
+    assert doc["comparison"]["max_deviation_m"] < 0.002
+    # which command, when: the unsigned SetGoal once its 20 ms wait (ticks 500..519) ran out
+    assert rejects_in(out / "tx_sil.log") == [(0.3, 1, "auth_bad_mac"), (0.519, 2, "auth_missing"),
+                                              (0.7, 5, "auth_bad_mac"), (0.9, 6, "auth_bad_mac"),
+                                              (4.5, 5, "auth_replayed")]
+    # the run is the run without the attacks, tick for tick
+    sc = S.load_scenario(src)
+    clean = dataclasses.replace(sc, timeline=())
+    clean_sil, clean_ref = run_both(clean, tmp_path / "clean", sil_binary, trace_every=1)
+    from swipenav_sim.trace import read_trace
+    attacked = read_trace(out / "trace_sil.csv")
+    assert np.array_equal(attacked.data, clean_sil.trace.data)
+    assert np.array_equal(read_trace(out / "trace_reference.csv").data, read_trace(clean_ref.trace_path).data)
+    # and what that means: w_o stays 2.0 (no forged 0.2, no watchdog revert to 1.0), never stopped,
+    # the goal is the setup's and, once reached, the robot never runs again (no replayed start)
+    t, state = attacked.col("t_s"), attacked.col("state")
+    assert set(np.unique(attacked.col("w_o")[t >= 0.01])) == {2.0}
+    assert 3 not in state
+    first = int(np.argmax(state == 2))
+    assert state[first] == 2 and (state[first:] == 2).all() and attacked.col("t_s")[first] < 4.0
+    assert doc["engines"]["sil"]["final_error_m"] < 0.03
+
+
+def test_the_same_events_genuinely_signed_do_change_the_run(tmp_path: Path, sil_binary: Path,
+                                                          scenario_dir: Path) -> None:
+    """The check above can fail: obeyed, these events change w_o, stop the robot and move the goal."""
+    sc = S.load_scenario(scenario_dir / "auth_attacks.toml")
+    genuine = tuple(dataclasses.replace(e, auth=None) for e in sc.timeline if e.kind != "replay")
+    sil, ref = run_both(dataclasses.replace(sc, timeline=genuine), tmp_path, sil_binary)
+    for tr in (sil.trace, ref.trace):
+        t = tr.col("t_s")
+        assert tr.col("w_o")[(t > 0.32) & (t < 0.6)] == pytest.approx(0.2, abs=1e-3)
+        assert (tr.col("state")[t > 0.72] == 3).all()  # stopped by the obeyed stop
+    assert command_rejects(sil.tx_log, 1) == {}
+
+
+def test_a_replayed_heartbeat_cannot_keep_w_o_alive(tmp_path: Path, sil_binary: Path) -> None:
+    doc = {**RUN, "security": {"key": KEY_HEX},
+           "timeline": [{"t": 0.5, "heartbeat": 0}, {"t": 0.8, "auth": "replay"}, {"t": 1.1, "auth": "replay"},
+                        {"t": 1.4, "auth": "replay"}]}
+    sil, ref = run_both(S.parse_scenario(doc, "hb"), tmp_path, sil_binary, trace_every=1)
+    for tr in (sil.trace, ref.trace):
+        t, w = tr.col("t_s"), tr.col("w_o")
+        assert w[(t > 0.1) & (t < 0.99)] == pytest.approx(2.0, abs=1e-4)
+        assert w[t >= 1.001] == pytest.approx(1.0, abs=1e-4)  # 500 ms after the only genuine heartbeat
+    assert command_rejects(sil.tx_log, 1) == {"auth_replayed": 3} == ref.auth_rejects
+
+
+def test_a_robot_with_another_key_obeys_nothing(tmp_path: Path, sil_binary: Path) -> None:
+    sc = S.parse_scenario({**RUN, "security": {"key": KEY_HEX}}, "mismatch")
+    compiled = S.compile_scenario(sc, tmp_path)
+    S.write_key_file(compiled.key_path, bytes(16))  # the robot was provisioned with another key
+    sil = run_sil(compiled, tmp_path, sil=sil_binary)
+    n_commands = sum(1 for f in S.read_frames(compiled.frames_path)
+                     if protocol.split_can_id(f.frame.arbitration_id)[1] != AUTH_ID)
+    assert command_rejects(sil.tx_log, 1) == {"auth_bad_mac": n_commands}
+    assert (sil.trace.col("state") == 0).all()  # idle: not even the start was obeyed
+    assert (sil.trace.col("w_o") == 1.0).all()
