@@ -421,3 +421,17 @@ def test_a_robot_with_another_key_obeys_nothing(tmp_path: Path, sil_binary: Path
     assert command_rejects(sil.tx_log, 1) == {"auth_bad_mac": n_commands}
     assert (sil.trace.col("state") == 0).all()  # idle: not even the start was obeyed
     assert (sil.trace.col("w_o") == 1.0).all()
+
+
+def test_signed_raw_frames_reach_the_parser_behind_the_mac(tmp_path: Path, sil_binary: Path,
+                                                           scenario_dir: Path) -> None:
+    """malformed_frames keyed: its raw commands of node 1 are signed, so the robot gives the parser's
+    reasons, not auth_missing; node 2's frame and the unknown id stay unsigned and ignored."""
+    sc = S.load_scenario(scenario_dir / "malformed_frames.toml")
+    runs = {}
+    for name, key in (("open", None), ("keyed", KEY)):
+        compiled = S.compile_scenario(dataclasses.replace(sc, key=key), tmp_path / name)
+        runs[name] = run_sil(compiled, tmp_path / name, sil=sil_binary, trace_every=100)
+    assert rejects_in(runs["keyed"].tx_log) == rejects_in(runs["open"].tx_log)
+    assert len(rejects_in(runs["open"].tx_log)) == 6
+    assert np.array_equal(runs["keyed"].trace.data, runs["open"].trace.data)
