@@ -196,6 +196,17 @@ class RecordConfig:
 
 
 @dataclass
+class SecurityConfig:
+    """Command authentication (docs/security.md); --key overrides."""
+
+    #: The robot's key file (32 hex digits, mode 0600 or 0400, from
+    #: `robotctl keygen -o FILE`; a relative path is taken from the working
+    #: directory): every state-changing frame is signed. "": unsigned (only a
+    #: robot without a key accepts them).
+    key_file: str = ""
+
+
+@dataclass
 class DaemonConfig:
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     swipe: SwipeConfig = field(default_factory=SwipeConfig)
@@ -204,6 +215,7 @@ class DaemonConfig:
     can: CanConfig = field(default_factory=CanConfig)
     console: ConsoleConfig = field(default_factory=ConsoleConfig)
     record: RecordConfig = field(default_factory=RecordConfig)
+    security: SecurityConfig = field(default_factory=SecurityConfig)
 
     def validate(self) -> "DaemonConfig":
         validate(self)
@@ -218,6 +230,7 @@ SECTIONS: dict[str, type] = {
     "can": CanConfig,
     "console": ConsoleConfig,
     "record": RecordConfig,
+    "security": SecurityConfig,
 }
 
 
@@ -369,7 +382,36 @@ def validate(cfg: DaemonConfig) -> DaemonConfig:
     _check(r.session == "" or r.session.endswith(".mcap"), "record.session", r.session, 'a path ending in .mcap, or ""')
     _check(0 <= r.image_hz <= 120, "record.image_hz", r.image_hz, "a rate 0..120 (camera frames per second, 0: none)")
     _check(1 <= r.jpeg_quality <= 100, "record.jpeg_quality", r.jpeg_quality, "an integer 1..100")
+    if cfg.security.key_file:
+        load_key(cfg)
     return cfg
+
+
+def load_key(cfg: DaemonConfig) -> bytes | None:
+    """The key of security.key_file (None without one); ConfigError when the
+    file cannot be used."""
+    if not cfg.security.key_file:
+        return None
+    from .secoc import KeyFileError, load_key_file
+
+    try:
+        return load_key_file(Path(cfg.security.key_file))
+    except KeyFileError as exc:
+        raise ConfigError(f"security.key_file: {exc}") from None
+
+
+def _toml_string(v: str) -> str:
+    """A TOML basic string: backslash, quote and control characters escaped
+    (TOML allows none of them raw)."""
+    out = []
+    for ch in v:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
 
 
 def to_toml(cfg: DaemonConfig) -> str:
@@ -383,7 +425,7 @@ def to_toml(cfg: DaemonConfig) -> str:
             if isinstance(v, bool):
                 text = "true" if v else "false"
             elif isinstance(v, str):
-                text = '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+                text = _toml_string(v)
             elif isinstance(v, float):
                 text = repr(v)  # shortest text that reads back to the same float
             else:
@@ -403,4 +445,5 @@ def copy(cfg: DaemonConfig) -> DaemonConfig:
         can=dataclasses.replace(cfg.can),
         console=dataclasses.replace(cfg.console),
         record=dataclasses.replace(cfg.record),
+        security=dataclasses.replace(cfg.security),
     )
