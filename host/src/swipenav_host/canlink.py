@@ -14,6 +14,12 @@
 * Listens (can.Notifier) for the node's Status and CommandReject frames and
   hands them to the daemon as RobotEvent objects: the w_o the robot actually
   applied, and every reject with its reason.
+* With a key (secoc.CommandSigner) every state-changing frame, the
+  heartbeat and the info request included, is followed by its Authenticator
+  (docs/security.md). The freshness counter is synchronised (AuthSyncRequest
+  / AuthSync) when the bus opens, after the robot resets (an unasked
+  FirmwareInfo) and on an auth_replayed / auth_stale reject, whose command is
+  then sent again; until then those frames are held, not sent unsigned.
 
 All methods are called from the daemon's main loop; only the Notifier's
 listener runs in python-can's thread and it only fills a queue.
@@ -29,7 +35,7 @@ from typing import Any, Callable, Optional
 
 import can
 
-from . import fingerprint, protocol
+from . import fingerprint, protocol, secoc
 from .cli import describe_bus
 
 log = logging.getLogger(__name__)
@@ -38,6 +44,9 @@ W_O_TOLERANCE = 0.0005  # half the DBC resolution of w_o
 RECONCILE_AFTER = 1.0  # s: resend when the robot's w_o differs this long after a send
 TARGET_TOLERANCE = 0.0005  # half the DBC resolution of clearance_target
 TARGET_SETTLE = 1.0  # s: a NavStatus target differing this long after our send is the robot's word
+SYNC_TIMEOUT = 0.5  # s: an AuthSyncRequest's answer comes within this, or it is asked again
+RESYNC_GAP = 0.1  # s: rejects of frames signed before a resync do not start another one
+INFO_ANSWER = 1.0  # s: a FirmwareInfo this soon after our info request is its answer, not a reset
 
 
 @dataclass(frozen=True)
@@ -64,7 +73,8 @@ class CanLink:
                  w_g_placeholder: float = 40.0,
                  bus_factory: Callable[..., can.BusABC] | None = None,
                  clock: Callable[[], float] = time.monotonic,
-                 observer: Callable[[can.Message, Optional[protocol.Decoded]], None] | None = None) -> None:
+                 observer: Callable[[can.Message, Optional[protocol.Decoded]], None] | None = None,
+                 signer: Optional[secoc.CommandSigner] = None) -> None:
         self.node = protocol.check_node_id(node)
         self.bus_kwargs = dict(bus_kwargs)
         self.heartbeat_period = 1.0 / heartbeat_hz
@@ -103,6 +113,23 @@ class CanLink:
         # called in the Notifier's thread; with it the receive filters widen
         self.observer = observer
         self.firmware: Optional[fingerprint.FirmwareInfo] = None  # the robot's last FirmwareInfo
+        # command authentication (secoc.py): state "off" (no key), "syncing",
+        # "synced", "open" (the robot has no key), "mismatch" (its AuthSync
+        # does not verify under ours), "no_answer"
+        self.signer = signer
+        self.auth_state = "off" if signer is None else "syncing"
+        self._auth_frames: "queue.Queue[can.Message]" = queue.Queue()  # AuthSyncs, from the notifier thread
+        self._sync_sent = -1e9
+        self._sync_bad = False
+        self._sync_next = 0.0
+        self._sync_backoff = reconnect_initial
+        self._sync_done = -1e9
+        self._resync_wanted = False
+        self._info_pending = False
+        self._info_asked = -1e9
+        self._auth_logged: set[tuple[str, str]] = set()  # (reason, command) logged once per kind
+        self.robot_auth_open: Optional[bool] = None  # Status.auth_open
+        self.auth_rejects = 0
 
     # ------------------------------------------------------------------ state
     @property
@@ -138,7 +165,7 @@ class CanLink:
                      "extended": False}]
         return [{"can_id": protocol.can_id(self.node, protocol.message(name).frame_id),
                  "can_mask": 0x7FF, "extended": False}
-                for name in ("Status", "NavStatus", "CommandReject", "FirmwareInfo")]
+                for name in ("Status", "NavStatus", "CommandReject", "FirmwareInfo", "AuthSync")]
 
     def _open(self) -> bool:
         kwargs = dict(self.bus_kwargs)
@@ -165,8 +192,12 @@ class CanLink:
         self._w_o_pending = self.desired_w_o is not None
         log.info("CAN: opened %s (%s), node %d", describe_bus(self.bus_kwargs), bus.channel_info, self.node)
         # which DBC the robot was built from (FirmwareInfo; it also sends one
-        # after every reset): the daemon refuses another protocol
-        self._send(protocol.encode(self.node, "Command", {"command": fingerprint.INFO_COMMAND, "follow_mode": 0}))
+        # after every reset): the daemon refuses another protocol. With a key
+        # the info request waits for the AuthSync.
+        self._info_pending = True
+        if self.signer is not None:
+            self._start_sync(self._clock())
+        self._send_info()
         return self.bus is not None
 
     def _close_bus(self) -> None:
@@ -186,7 +217,112 @@ class CanLink:
     def close(self) -> None:
         self._close_bus()
 
+    # ------------------------------------------------------------------ auth
+    @property
+    def auth_ready(self) -> bool:
+        """Signed frames may go out: no key, or the counter is synchronised
+        (or the robot is open) and no resync is on its way."""
+        if self.signer is None:
+            return True
+        return self.auth_state in ("synced", "open") and not self.signer.sync_pending
+
+    def auth_summary(self) -> dict[str, Any]:
+        return {"signing": self.signer is not None, "state": self.auth_state,
+                "robot_open": self.robot_auth_open if self.auth_state != "open" else True,
+                "freshness": None if self.signer is None else self.signer.counter - 1,
+                "auth_rejects": self.auth_rejects}
+
+    def _auth_event(self) -> None:
+        self._events.put(RobotEvent("auth", self._clock(), self.auth_summary()))
+
+    def _set_auth_state(self, state: str) -> None:
+        if state != self.auth_state:
+            self.auth_state = state
+            self._auth_event()
+
+    def _start_sync(self, now: float) -> None:
+        assert self.signer is not None
+        self._sync_bad = False
+        self._resync_wanted = False
+        if self._send_raw(self.signer.sync_request()):
+            self._sync_sent = now
+        else:
+            self.signer.cancel_sync()
+            self._sync_next = now + self._sync_backoff
+
+    def _service_auth(self, now: float) -> None:
+        """AuthSync answers, sync timeouts and retries, resyncs (main loop)."""
+        s = self.signer
+        if s is None:
+            return
+        while True:
+            try:
+                frame = self._auth_frames.get_nowait()
+            except queue.Empty:
+                break
+            try:
+                got = s.accept_sync(frame)
+            except secoc.AuthSyncError as exc:  # the robot's counter is exhausted
+                log.error("robot node %d: %s", self.node, exc)
+                got = None
+            if got in ("ok", "open"):
+                self._sync_done = now
+                self._sync_backoff = self.reconnect_initial
+                if got == "open":
+                    if self.auth_state != "open":
+                        log.warning("robot node %d runs open (no key provisioned): commands are not "
+                                    "authenticated, the robot accepts anyone's", self.node)
+                    self._set_auth_state("open")
+                else:
+                    if self.auth_state != "synced":
+                        log.info("robot node %d: authenticated commands from freshness %d on", self.node,
+                                 s.counter)
+                    self.auth_state = "synced"
+                    self._auth_event()
+            elif got == "bad":
+                self._sync_bad = True
+        if s.sync_pending and now - self._sync_sent > SYNC_TIMEOUT:
+            s.cancel_sync()
+            if self._sync_bad:
+                if self.auth_state != "mismatch":
+                    log.error("robot node %d: its AuthSync does not verify under the daemon's key: is --key "
+                              "the robot's key? Commands are held; asking again", self.node)
+                self._set_auth_state("mismatch")
+            else:
+                if self.auth_state != "no_answer":
+                    log.warning("robot node %d sent no AuthSync within %.1f s (off, another node id, or a "
+                                "firmware without authentication); commands are held; asking again",
+                                self.node, SYNC_TIMEOUT)
+                self._set_auth_state("no_answer")
+            self._sync_next = now + self._sync_backoff
+            self._sync_backoff = min(self._sync_backoff * 2.0, self.reconnect_max)
+        if s.sync_pending:
+            return
+        if self._resync_wanted and now - self._sync_done >= RESYNC_GAP:
+            log.info("robot node %d: resynchronising the freshness counter", self.node)
+            self._start_sync(now)
+        elif self.auth_state not in ("synced", "open") and now >= self._sync_next:
+            self._start_sync(now)
+
+    def _send_info(self) -> None:
+        if not self._info_pending or not self.auth_ready:
+            return
+        if self._send(protocol.encode(self.node, "Command", {"command": fingerprint.INFO_COMMAND,
+                                                             "follow_mode": 0})):
+            self._info_pending = False
+            self._info_asked = self._clock()
+
     def _send(self, msg: can.Message) -> bool:
+        """Send msg, with its Authenticator under a key; False when it did
+        not go out (the link is down, or a signed frame waits for the sync)."""
+        if self.signer is None:
+            return self._send_raw(msg)
+        if self.bus is None or not self.auth_ready:
+            return False
+        frames = self.signer.frames(msg)
+        return all(self._send_raw(f) for f in frames)
+
+    def _send_raw(self, msg: can.Message) -> bool:
         if self.bus is None:
             return False
         try:
@@ -230,6 +366,8 @@ class CanLink:
             self._report_up()
         elif self._down_reason is not None and now < self._next_attempt:
             return
+        self._service_auth(now)
+        self._send_info()
         if self._w_o_pending:
             self._send_weights()
         if self._target_pending:
@@ -322,6 +460,8 @@ class CanLink:
             return
         if d is None or d.node_id != self.node:
             return
+        if d.name == "AuthSync" and self.signer is not None:
+            self._auth_frames.put(msg)  # verified in the main loop, where the signer lives
         if self.observer is not None:
             try:
                 self.observer(msg, d)
@@ -331,6 +471,7 @@ class CanLink:
         if d.name == "Status":
             sig = {k: (str(v) if not isinstance(v, (int, float)) else v) for k, v in d.signals.items()}
             self.last_status = sig
+            self._on_auth_open(bool(sig.get("auth_open", 1)))
             w = round(float(sig["w_o"]), 3)
             changed = self._status_w_o is None or abs(w - self._status_w_o) > W_O_TOLERANCE
             self._status_w_o = w
@@ -361,6 +502,10 @@ class CanLink:
             if info is not None:
                 self.firmware = info
                 self._events.put(RobotEvent("firmware", now, {"info": info}))
+                if self.signer is not None and now - self._info_asked > INFO_ANSWER:
+                    # not the answer to our request: the robot reset, its counter
+                    # restarts from its reservation
+                    self._resync_wanted = True
         elif d.name == "CommandReject":
             sig = {k: (str(v) if not isinstance(v, (int, float)) else v) for k, v in d.signals.items()}
             rid = int(d.signals["rejected_id"]) if isinstance(d.signals["rejected_id"], int) else -1
@@ -368,9 +513,58 @@ class CanLink:
                 sig["rejected_command"] = protocol.load_database().get_message_by_frame_id(rid).name
             except KeyError:
                 sig["rejected_command"] = f"id {rid}"
-            if sig["rejected_command"] == "SetWeights":
+            reason = str(sig.get("reason"))
+            if reason in secoc.AUTH_REJECTS:
+                self._on_auth_reject(reason, sig)
+            elif sig["rejected_command"] == "SetWeights":
                 self._rejected_since_send = True
             elif sig["rejected_command"] == "SetNavParams":
                 self._target_rejected = True
                 self._target_pending = False
             self._events.put(RobotEvent("reject", now, sig))
+
+    def _on_auth_open(self, auth_open: bool) -> None:
+        if auth_open == self.robot_auth_open:
+            return
+        self.robot_auth_open = auth_open
+        if not auth_open and self.signer is None:
+            log.error("robot node %d requires authenticated commands (Status auth_open 0): pass --key FILE or "
+                      "set [security] key_file; its rejects say auth_missing", self.node)
+        self._auth_event()
+
+    def _on_auth_reject(self, reason: str, sig: dict[str, Any]) -> None:
+        """An authentication reject (notifier thread): resync and resend on
+        a replayed / stale freshness value, else log it once per kind."""
+        self.auth_rejects += 1
+        cmd = str(sig["rejected_command"])
+        sig["logged"] = True  # the daemon does not log it again
+        resend = self.signer is not None and reason in secoc.RESYNC_REJECTS
+        if resend:
+            self._resync_wanted = True
+            if cmd == "SetWeights":
+                self._w_o_pending = self.desired_w_o is not None
+            elif cmd == "SetNavParams":
+                self._target_pending = self.desired_target is not None
+            elif cmd == "Command":
+                self._info_pending = self.firmware is None  # the daemon sends no other Command
+            log.debug("robot node %d rejected %s: %s: resynchronising and sending it again", self.node, cmd, reason)
+            return
+        if reason == "auth_missing" and self.signer is not None:
+            pass  # a lost Authenticator: w_o is reconciled against Status as after any loss
+        elif cmd == "SetWeights":
+            self._rejected_since_send = True
+        elif cmd == "SetNavParams":
+            self._target_rejected = True
+            self._target_pending = False
+        if (reason, cmd) in self._auth_logged:
+            return
+        self._auth_logged.add((reason, cmd))
+        if reason == "auth_bad_mac":
+            why = "the robot rejected the MAC: is --key the robot's key?"
+        elif reason == "auth_missing" and self.signer is None:
+            why = "the robot requires authenticated commands: pass --key FILE or set [security] key_file"
+        elif reason == "auth_missing":
+            why = "its Authenticator did not follow it (lost, or another sender's frame came between)"
+        else:
+            why = "the robot could not persist its freshness reservation"
+        log.error("robot node %d rejected %s: %s: %s (logged once per kind)", self.node, cmd, reason, why)

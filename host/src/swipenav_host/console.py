@@ -180,6 +180,7 @@ class ConsoleState:
         self.reject: Optional[dict[str, Any]] = None
         self.rejects = 0
         self.last_command: Optional[dict[str, Any]] = None
+        self.auth: Optional[dict[str, Any]] = None  # the daemon's signing state (auth events)
         self.can_frames = 0
         # set by the web server when a client wants a picture; the detection
         # thread hands one snapshot over and clears it
@@ -235,6 +236,8 @@ class ConsoleState:
                 self.camera_outage_wall = now
             elif kind == "end":
                 self.input_ended = True
+            elif kind == "auth":
+                self.auth = {k: obj.get(k) for k in ("signing", "state", "robot_open", "freshness", "auth_rejects")}
 
     def _request(self, now: float, value: float, sent: Optional[bool]) -> None:
         self.w_o_requested, self.w_o_sent = value, sent
@@ -357,6 +360,7 @@ class ConsoleState:
                 "pose": self.pose, "trail": list(self.trail), "goal": self.goal,
                 "obstacles": [self.obstacles[k] for k in sorted(self.obstacles)],
                 "reject": self.reject, "rejects": self.rejects, "last_command": self.last_command,
+                "auth": self.auth,
                 "w_o_requested_series": list(self.requested_series),
                 "w_o_applied_series": list(self.applied_series),
                 "camera": self._camera(now), "bus": self._bus(now),

@@ -23,6 +23,7 @@ import numpy as np
 
 from . import __version__, config as config_mod, fingerprint, protocol
 from .canlink import CanLink
+from .secoc import CommandSigner
 from .capture import CameraSource, CameraUnavailable, VideoError, VideoFileSource, camera_mode_type, fourcc_type
 from .cli import (CAN_HELP, ArgParser, UsageError, add_can_arguments, bus_kwargs, nonneg_float,
                   positive_float, quiet_opencv, setup_logging)
@@ -140,9 +141,12 @@ class Daemon:
             elif ev.kind == "nav":
                 self._on_nav_status(ev.t, ev.data)
             elif ev.kind == "reject":
-                log.warning("robot node %d rejected %s: %s (signal %s)", self.link.node,
-                            ev.data.get("rejected_command"), ev.data.get("reason"), ev.data.get("signal"))
+                if not ev.data.pop("logged", False):  # CanLink logs authentication rejects itself
+                    log.warning("robot node %d rejected %s: %s (signal %s)", self.link.node,
+                                ev.data.get("rejected_command"), ev.data.get("reason"), ev.data.get("signal"))
                 self.out.emit({"event": "reject", "frame": self.frame_index, "t": _r(self.t), **ev.data})
+            elif ev.kind == "auth":
+                self.out.emit({"event": "auth", "frame": self.frame_index, "t": _r(self.t), **ev.data})
             elif ev.kind == "link":
                 self.out.emit({"event": "can", "frame": self.frame_index, "t": _r(self.t), **ev.data})
             elif ev.kind == "bus_error":
@@ -268,7 +272,8 @@ class Daemon:
         self.out.emit({"event": "start", "t": 0.0, "w_o": self.policy.value,
                        "source": str(getattr(src, "path", getattr(src, "spec", "?"))),
                        "fps": _r(getattr(src, "fps", 0.0), 2), "dry_run": self.link is None,
-                       "steer": self.steer, "target": self.target_policy.value})
+                       "steer": self.steer, "target": self.target_policy.value,
+                       "signing": self.link is not None and self.link.signer is not None})
         wall0 = time.monotonic()
         try:
             while not self.stop.is_set():
@@ -334,7 +339,8 @@ class Daemon:
         self.out.emit({"event": "end", "frame": self.frame_index, "t": _r(self.t), "frames": self.result.frames,
                        "swipes": self.result.swipes, "w_o": self.policy.value,
                        "applied_w_o": self.applied_w_o, "steer": self.steer, "target": self.target_policy.value,
-                       "applied_target": self.applied_target})
+                       "applied_target": self.applied_target,
+                       **({"auth": self.link.auth_summary()} if self.link is not None else {})})
         return self.result
 
 
@@ -365,7 +371,8 @@ EPILOG = CAN_HELP + """
 Output: --json prints one JSON object per line on stdout: start, swipe
 (frame, t, direction, ...), w_o (frame, t, w_o, previous, clamped, sent),
 robot_w_o (the w_o the robot reports in Status), reject (CommandReject), can
-(link down/up), end; in auto mode also steer (what swipes change now), target
+(link down/up), auth (signing, its state: syncing / synced / open /
+mismatch / no_answer, robot_open from Status.auth_open, freshness), end; in auto mode also steer (what swipes change now), target
 (frame, t, target, previous, clamped, sent, w_o) and robot_target (the target
 in NavStatus, with the w_o in force). Logs go to stderr.
 
@@ -378,7 +385,7 @@ def build_parser() -> ArgParser:
     ap = ArgParser(prog="gesture-daemon", description=DESCRIPTION, epilog=EPILOG)
     ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     ap.add_argument("--config", metavar="FILE",
-                    help="TOML file with [detector], [swipe], [policy], [capture] and [can] settings "
+                    help="TOML file with [detector], [swipe], [policy], [capture], [can] and [security] settings "
                          "(see --print-config for every key and its default)")
     src = ap.add_mutually_exclusive_group()
     src.add_argument("--camera", metavar="SPEC",
@@ -411,6 +418,12 @@ def build_parser() -> ArgParser:
     ap.add_argument("--ignore-protocol-mismatch", action="store_true",
                     help="go on when the robot's FirmwareInfo names another DBC fingerprint than this host's "
                          "(default: log both and exit 1)")
+    ap.add_argument("--key", metavar="FILE",
+                    help="the robot's command key (32 hex digits, mode 0600, from `robotctl keygen -o FILE`): "
+                         "every frame that changes the robot, heartbeat included, goes out with its "
+                         "Authenticator after an AuthSync exchange (docs/security.md); default "
+                         "security.key_file of the config (none: unsigned, which only a robot without a key "
+                         "accepts)")
     ap.add_argument("--steer", choices=("robot", "w_o", "target"),
                     help="what a swipe changes: robot (the clearance target while the robot reports auto "
                          "mode, else w_o), w_o, or target (auto mode forced); default policy.steer (robot)")
@@ -481,6 +494,8 @@ def effective_config(args: Any) -> DaemonConfig:
         cfg.can.node = args.node
     if args.steer:
         cfg.policy.steer = args.steer
+    if args.key:
+        cfg.security.key_file = args.key
     if cfg.can.interface:
         from .cli import interface_name
         import argparse
@@ -495,10 +510,11 @@ def effective_config(args: Any) -> DaemonConfig:
 def make_link(cfg: DaemonConfig, bus_factory: Callable[..., Any] | None = None,
               observer: Callable[..., None] | None = None) -> CanLink:
     c = cfg.can
+    key = config_mod.load_key(cfg)
     return CanLink(c.node, bus_kwargs(c.interface, c.channel, c.bitrate),
                    heartbeat_hz=c.heartbeat_hz, reconnect_initial=c.reconnect_initial,
                    reconnect_max=c.reconnect_max, w_g_placeholder=c.w_g_placeholder, bus_factory=bus_factory,
-                   observer=observer)
+                   observer=observer, signer=None if key is None else CommandSigner(key, c.node))
 
 
 def main(argv: list[str] | None = None, *, bus_factory: Callable[..., Any] | None = None,

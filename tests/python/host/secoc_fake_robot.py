@@ -83,9 +83,11 @@ class KeyedRobot:
             "version_patch": 0, "build_id": 0}))
 
     def restart(self) -> None:
-        """A reset: last = the stored reservation, the held slot empty, a FirmwareInfo."""
+        """A reset: last = the stored reservation, the held slot empty, w_o
+        and state back to their defaults, a FirmwareInfo."""
         with self.lock:
             self._boot()
+            self.w_o, self.state = 1.0, 0
         self.firmware_info()
 
     # ---------------------------------------------------------------- rx
