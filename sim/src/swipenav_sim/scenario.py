@@ -445,19 +445,26 @@ _EVENT_KINDS = {
 
 def _security(v: _V, raw: Any) -> bytes:
     if not isinstance(raw, dict):  # not echoed: it may be the key itself
-        raise v.fail("security", f"a {type(raw).__name__} is not a table, expected [security] with "
+        raise v.fail("security", f"{_kind(raw)} is not a table, expected [security] with "
                                  'key = "32 hex digits"')
     t = v.table(raw, "security", ["key"], ["key"])
     k = t["key"]
     # The key is a secret: the messages say what is wrong, never echo it.
     if not isinstance(k, str):
-        raise v.fail("security.key", f"a {type(k).__name__} is not a key, expected a string of 32 hex digits "
+        raise v.fail("security.key", f"{_kind(k)} is not a key, expected a string of 32 hex digits "
                                      "(the 16 key bytes, e.g. the content of a robotctl keygen file)")
     if not _KEY_RE.match(k):
         what = f"{len(k)} characters" if len(k) != 32 else "a character that is not a hex digit"
         raise v.fail("security.key", f"the key has {what}, expected exactly 32 hex digits (the 16 key bytes, "
                                      "e.g. the content of a robotctl keygen file)")
     return bytes.fromhex(k)
+
+
+def _kind(value: Any) -> str:
+    """What a TOML value is, in words (for messages that must not echo it)."""
+    kinds = {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "an array",
+             dict: "a table"}
+    return kinds.get(type(value), "a value")
 
 
 def _event(v: _V, raw: Any, key: str, duration_s: float, nav_in_force: dict[str, float],
