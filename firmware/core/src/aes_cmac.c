@@ -177,45 +177,72 @@ static void sub_bytes(uint32_t q[8])
     q[0] = ~(l6 ^ l23);
 }
 
-/* ShiftRows: row r (bits 4r..4r+3) rotates its columns by r: rows 2 and 3
- * by two (swap the column pairs), then rows 1 and 3 by one. */
-static void shift_rows(uint32_t q[8])
+/* ShiftRows of one plane: row r (bits 4r..4r+3) rotates its columns by r:
+ * rows 2 and 3 by two (swap the column pairs), then rows 1 and 3 by one. */
+static uint32_t shift_rows_plane(uint32_t q)
 {
-    for (unsigned b = 0u; b < 8u; b++) {
-        uint32_t x = swapmove1(q[b], 0x33003300u, 2u);
-        q[b] = (x & 0x0F0F0F0Fu) | ((x >> 1) & 0x70707070u) | ((x << 3) & 0x80808080u);
-    }
+    const uint32_t x = swapmove1(q, 0x33003300u, 2u);
+    return (x & 0x0F0F0F0Fu) | ((x >> 1) & 0x70707070u) | ((x << 3) & 0x80808080u);
+}
+
+/* A round key plane, made periodic like the state's. */
+static uint32_t round_key_plane(const uint16_t rk[8], unsigned b)
+{
+    return (uint32_t)rk[b] | ((uint32_t)rk[b] << 16);
 }
 
 /*
+ * ShiftRows, MixColumns and AddRoundKey of rounds 1..9 in one pass, the
+ * planes in locals (written out: GCC -O2 keeps loops over q[] in memory).
  * MixColumns: out_r = 2 s_r ^ 3 s_{r+1} ^ s_{r+2} ^ s_{r+3}
  *                   = 2 t_r ^ s_{r+1} ^ t_{r+2}, t = s ^ s_{r+1};
  * s_{r+1} of every row at once is the plane rotated by 4, t_{r+2} t
  * rotated by 8; doubling in GF(2^8) moves plane b to b + 1 and folds plane
  * 7 into planes 0, 1, 3, 4 (0x11B).
  */
-static void mix_columns(uint32_t q[8])
+static void shift_mix_add(uint32_t q[8], const uint16_t rk[8])
 {
-    uint32_t s1[8], t[8];
-    for (unsigned b = 0u; b < 8u; b++) {
-        s1[b] = ror32(q[b], 4u);
-        t[b] = q[b] ^ s1[b];
-    }
-    q[0] = t[7] ^ s1[0] ^ ror32(t[0], 8u);
-    q[1] = t[0] ^ t[7] ^ s1[1] ^ ror32(t[1], 8u);
-    q[2] = t[1] ^ s1[2] ^ ror32(t[2], 8u);
-    q[3] = t[2] ^ t[7] ^ s1[3] ^ ror32(t[3], 8u);
-    q[4] = t[3] ^ t[7] ^ s1[4] ^ ror32(t[4], 8u);
-    q[5] = t[4] ^ s1[5] ^ ror32(t[5], 8u);
-    q[6] = t[5] ^ s1[6] ^ ror32(t[6], 8u);
-    q[7] = t[6] ^ s1[7] ^ ror32(t[7], 8u);
+    const uint32_t x0 = shift_rows_plane(q[0]), x1 = shift_rows_plane(q[1]);
+    const uint32_t x2 = shift_rows_plane(q[2]), x3 = shift_rows_plane(q[3]);
+    const uint32_t x4 = shift_rows_plane(q[4]), x5 = shift_rows_plane(q[5]);
+    const uint32_t x6 = shift_rows_plane(q[6]), x7 = shift_rows_plane(q[7]);
+    const uint32_t s0 = ror32(x0, 4u), s1 = ror32(x1, 4u), s2 = ror32(x2, 4u), s3 = ror32(x3, 4u);
+    const uint32_t s4 = ror32(x4, 4u), s5 = ror32(x5, 4u), s6 = ror32(x6, 4u), s7 = ror32(x7, 4u);
+    const uint32_t t0 = x0 ^ s0, t1 = x1 ^ s1, t2 = x2 ^ s2, t3 = x3 ^ s3;
+    const uint32_t t4 = x4 ^ s4, t5 = x5 ^ s5, t6 = x6 ^ s6, t7 = x7 ^ s7;
+    q[0] = t7 ^ s0 ^ ror32(t0, 8u) ^ round_key_plane(rk, 0u);
+    q[1] = t0 ^ t7 ^ s1 ^ ror32(t1, 8u) ^ round_key_plane(rk, 1u);
+    q[2] = t1 ^ s2 ^ ror32(t2, 8u) ^ round_key_plane(rk, 2u);
+    q[3] = t2 ^ t7 ^ s3 ^ ror32(t3, 8u) ^ round_key_plane(rk, 3u);
+    q[4] = t3 ^ t7 ^ s4 ^ ror32(t4, 8u) ^ round_key_plane(rk, 4u);
+    q[5] = t4 ^ s5 ^ ror32(t5, 8u) ^ round_key_plane(rk, 5u);
+    q[6] = t5 ^ s6 ^ ror32(t6, 8u) ^ round_key_plane(rk, 6u);
+    q[7] = t6 ^ s7 ^ ror32(t7, 8u) ^ round_key_plane(rk, 7u);
 }
 
+/* AddRoundKey, and the last round's ShiftRows + AddRoundKey. */
 static void add_round_key(uint32_t q[8], const uint16_t rk[8])
 {
-    for (unsigned b = 0u; b < 8u; b++) {
-        q[b] ^= (uint32_t)rk[b] | ((uint32_t)rk[b] << 16);
-    }
+    q[0] ^= round_key_plane(rk, 0u);
+    q[1] ^= round_key_plane(rk, 1u);
+    q[2] ^= round_key_plane(rk, 2u);
+    q[3] ^= round_key_plane(rk, 3u);
+    q[4] ^= round_key_plane(rk, 4u);
+    q[5] ^= round_key_plane(rk, 5u);
+    q[6] ^= round_key_plane(rk, 6u);
+    q[7] ^= round_key_plane(rk, 7u);
+}
+
+static void shift_add(uint32_t q[8], const uint16_t rk[8])
+{
+    q[0] = shift_rows_plane(q[0]) ^ round_key_plane(rk, 0u);
+    q[1] = shift_rows_plane(q[1]) ^ round_key_plane(rk, 1u);
+    q[2] = shift_rows_plane(q[2]) ^ round_key_plane(rk, 2u);
+    q[3] = shift_rows_plane(q[3]) ^ round_key_plane(rk, 3u);
+    q[4] = shift_rows_plane(q[4]) ^ round_key_plane(rk, 4u);
+    q[5] = shift_rows_plane(q[5]) ^ round_key_plane(rk, 5u);
+    q[6] = shift_rows_plane(q[6]) ^ round_key_plane(rk, 6u);
+    q[7] = shift_rows_plane(q[7]) ^ round_key_plane(rk, 7u);
 }
 
 /* ------------------------------------------------------------ AES-128 */
@@ -298,15 +325,11 @@ void aes128_encrypt_block(const aes128_key_t *key, const uint8_t in[AES_BLOCK_BY
     add_round_key(q, key->rk[0]);
     for (unsigned round = 1u; round < AES128_ROUNDS; round++) {
         AES_CMAC_SBOX(q);
-        shift_rows(q);
-        mix_columns(q);
-        add_round_key(q, key->rk[round]);
+        shift_mix_add(q, key->rk[round]);
     }
     AES_CMAC_SBOX(q);
-    shift_rows(q);
-    add_round_key(q, key->rk[AES128_ROUNDS]);
-    planes_to_bytes(out, q);
-    wipe(q, sizeof q);
+    shift_add(q, key->rk[AES128_ROUNDS]);
+    planes_to_bytes(out, q); /* q is now the output block: nothing to wipe */
 }
 
 /* ------------------------------------------------------------ CMAC */
