@@ -22,6 +22,7 @@
 #include <cmocka.h>
 
 #include "aes_cmac.h"
+#include "auth.h"
 #include "robot.h"
 #include "robot_config.h"
 #include "robot_test_hal.h"
@@ -538,6 +539,113 @@ static void test_reset_keeps_the_key_and_the_freshness(void **state)
     (void)staged_w_o;
 }
 
+static void test_dlc_above_8_is_held_as_8(void **state)
+{
+    (void)state;
+    can_frame_t w = weights_frame(1000);
+    w.dlc = 9; /* classic CAN DLC 9..15 carries 8 bytes: the first of them */
+    rx(&w);
+    assert_true(robot.auth.held);
+    assert_int_equal(robot.auth.held_frame.dlc, 8);
+    /* the MAC covers the 8 bytes read; then the length check of SetWeights */
+    can_frame_t w8 = w;
+    w8.dlc = 8;
+    const can_frame_t a = authenticator(&w8, 1);
+    th.n_sent = 0;
+    rx(&a);
+    const can_frame_t *f = test_hal_last(&th, bus_id(SWIPENAV_CAN_COMMAND_REJECT_FRAME_ID));
+    assert_non_null(f);
+    struct swipenav_can_command_reject_t r;
+    assert_int_equal(swipenav_can_command_reject_unpack(&r, f->data, f->dlc), 0);
+    assert_int_equal(r.reason, REJECT_BAD_LENGTH);
+    assert_int_equal(r.length, 8);
+    assert_int_equal(robot.auth.last, 1u);
+}
+
+static void test_mac_message_refuses_a_dlc_above_8(void **state)
+{
+    (void)state;
+    uint8_t d[8] = { 0 }, out[AUTH_MSG_MAX];
+    assert_int_equal(auth_message(1, 2, 8, d, 3, out), 15);
+    expect_assert_failure(auth_message(1, 2, 9, d, 3, out));
+}
+
+static void test_freshness_near_the_top_of_the_counter(void **state)
+{
+    (void)state;
+    store.has_value = true;
+    store.value = 0xFFFFF000u;
+    init_robot(3, true);
+    const can_frame_t w = weights_frame(1000);
+    /* F = 0xFFFFFFF0: the reservation saturates at 2^32 - 1 */
+    send_signed(&w, 0xFFFFFFF0u);
+    assert_int_equal(robot.auth.last, 0xFFFFFFF0u);
+    assert_int_equal(store.value, 0xFFFFFFFFu);
+    /* F = 2^32 - 1 (the last value) is still accepted */
+    send_signed(&w, 0xFFFFFFFFu);
+    assert_int_equal(robot.auth.last, 0xFFFFFFFFu);
+    /* beyond it the counter is spent: a frame signed over the wrapped value
+     * must not be taken as old (it would verify) but as unverifiable */
+    snapshot_before();
+    send_signed(&w, 0x00000004u);
+    assert_auth_rejected(SWIPENAV_CAN_SET_WEIGHTS_FRAME_ID, REJECT_AUTH_BAD_MAC, SIG_AU_MAC, 5);
+}
+
+static void test_freshness_just_above_zero(void **state)
+{
+    (void)state;
+    /* last = 1: F = 0 is a real older value (its MAC verifies): stale */
+    const can_frame_t w = weights_frame(1000);
+    send_signed(&w, 1);
+    snapshot_before();
+    send_signed(&w, 0);
+    assert_auth_rejected(SWIPENAV_CAN_SET_WEIGHTS_FRAME_ID, REJECT_AUTH_STALE, SIG_AU_FRESHNESS, 5);
+    /* last = 1, bus 0xFFFFFF would be F = -1: no such value, even when the
+     * MAC was made over 2^32 - 1 */
+    snapshot_before();
+    send_signed(&w, 0xFFFFFFFFu);
+    assert_auth_rejected(SWIPENAV_CAN_SET_WEIGHTS_FRAME_ID, REJECT_AUTH_BAD_MAC, SIG_AU_MAC, 5);
+}
+
+static void test_robot_without_a_store_still_authenticates(void **state)
+{
+    (void)state;
+    robot_config_t cfg;
+    robot_config_default(&cfg);
+    cfg.node_id = 3;
+    robot_hal_t hal = test_hal_make(&th); /* no freshness hooks */
+    assert_int_equal(robot_init(&robot, &cfg, &hal), 0);
+    robot_provision_key(&robot, KEY);
+    assert_int_equal(robot.auth.last, 0u);
+    const can_frame_t w = weights_frame(1000);
+    send_signed(&w, 1);
+    assert_int_equal(robot.auth.last, 1u);
+    assert_int_equal(robot.staged & 1u, 1u);
+}
+
+static void test_every_state_changing_command_is_held_for_its_authenticator(void **state)
+{
+    (void)state;
+    static const uint8_t lens[8] = { 0, SWIPENAV_CAN_SET_WEIGHTS_LENGTH, SWIPENAV_CAN_SET_GOAL_LENGTH,
+                                     SWIPENAV_CAN_OBSTACLE_SET_LENGTH, SWIPENAV_CAN_OBSTACLE_REMOVE_LENGTH,
+                                     SWIPENAV_CAN_COMMAND_LENGTH, SWIPENAV_CAN_HEARTBEAT_LENGTH,
+                                     SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH };
+    const uint8_t zeros[8] = { 0 };
+    for (uint32_t cmd = 1; cmd <= 7; cmd++) {
+        const can_frame_t c = frame(cmd, zeros, lens[cmd]);
+        rx(&c);
+        assert_true(robot.auth.held);
+        th.n_sent = 0;
+        ticks(AUTH_HOLD_TIMEOUT_MS);
+        const can_frame_t *f = test_hal_last(&th, bus_id(SWIPENAV_CAN_COMMAND_REJECT_FRAME_ID));
+        assert_non_null(f);
+        struct swipenav_can_command_reject_t r;
+        assert_int_equal(swipenav_can_command_reject_unpack(&r, f->data, f->dlc), 0);
+        assert_int_equal(r.rejected_id, cmd);
+        assert_int_equal(r.reason, REJECT_AUTH_MISSING);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -559,6 +667,12 @@ int main(void)
         cmocka_unit_test_setup(test_status_says_open_or_secured, setup),
         cmocka_unit_test_setup(test_open_robot_applies_at_once_and_ignores_authenticators, setup_open),
         cmocka_unit_test_setup(test_reset_keeps_the_key_and_the_freshness, setup),
+        cmocka_unit_test_setup(test_dlc_above_8_is_held_as_8, setup),
+        cmocka_unit_test_setup(test_every_state_changing_command_is_held_for_its_authenticator, setup),
+        cmocka_unit_test_setup(test_mac_message_refuses_a_dlc_above_8, setup),
+        cmocka_unit_test_setup(test_freshness_near_the_top_of_the_counter, setup),
+        cmocka_unit_test_setup(test_freshness_just_above_zero, setup),
+        cmocka_unit_test_setup(test_robot_without_a_store_still_authenticates, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -75,7 +75,7 @@ void auth_sync_answer(const auth_state_t *a, uint8_t node_id, uint8_t sync_comma
                       const uint8_t nonce[4], uint8_t out[8]);
 
 /* The MAC input of docs/security.md "The MAC" (command_id, dlc, data, F);
- * returns its length (7 + dlc; dlc above 8 is taken as 8). */
+ * returns its length 7 + dlc. dlc must be 0..8 (asserted). */
 uint8_t auth_message(uint8_t node_id, uint8_t command_id, uint8_t dlc, const uint8_t *data,
                      uint32_t freshness, uint8_t out[AUTH_MSG_MAX]);
 

@@ -64,9 +64,11 @@ void auth_provision(auth_state_t *a, const uint8_t key[AES128_KEY_BYTES], uint32
 uint8_t auth_message(uint8_t node_id, uint8_t command_id, uint8_t dlc, const uint8_t *data,
                      uint32_t freshness, uint8_t out[AUTH_MSG_MAX])
 {
-    const uint8_t n = dlc > 8u ? 8u : dlc;
     uint8_t len = 0u;
     uint8_t i;
+    /* callers pass a held frame (auth_hold clamps its DLC) or AuthSync's 4 */
+    ROBOT_ASSERT(dlc <= 8u && data != NULL && out != NULL);
+    const uint8_t n = dlc;
     out[len++] = node_id;
     out[len++] = command_id;
     out[len++] = n;
