@@ -33,6 +33,28 @@ Each row: name, value, unit and, where the issue sets one, budget.
     thumb2_instructions_worst_tick_32_near: the worst tick of any kind and mode;
     thumb2_instructions_nav_sense_*, ..._planner_direction_*: where the
       sensing and paper's planner tick go (PROFILENAV, PROFILEBOX).
+- Command authentication (docs/security.md; PROFILECMAC, PROFILEAUTH):
+    thumb2_instructions_cmac_key_init, ..._robot_provision_key: the key
+      set-up (expansion, K1, K2), once at boot (budget: a millisecond
+      beside a tick, MS_CYCLES - TICK_BUDGET);
+    thumb2_instructions_aes128_encrypt_block, ..._cmac_verify_15_bytes:
+      one block, and the verification of the largest authenticated command
+      (ObstacleSet, M = 15 bytes, one block, 4-byte tag);
+      ..._cmac_verify_15_bytes_spread: max - min over a right tag and tags
+      wrong in the first or the last byte (budget 0: constant time);
+    thumb2_instructions_auth_pair_*: one ObstacleSet + Authenticator pair
+      through robot_on_can_frame: accepted (steady state), forged (bad MAC),
+      replayed; ..._first: the first accepted pair, which also persists the
+      reservation (in RAM here; the board's flash write is not counted).
+      Budget per pair: TICK_BUDGET. At 500 kbit/s at most 3,200 pairs/s
+      (the shortest: a command of DLC 0, which is held and verified too, +
+      Authenticator, 47 + 111 bits without stuffing; docs/security.md's
+      ~2,200 is with 8-byte commands) and at most 4 end in any millisecond;
+      the main loop handles them before the tick, so a saturated bus adds at
+      most 4 x 8,400 to a millisecond and 16 % of the CPU on average, and
+      the guide plan keeps 84 % of its time;
+      auth_cpu_share_saturated_bus_percent is that share as measured (the
+      dearer of an accepted and a forged pair).
 - guide_plan_*: the guide planner's worst case with 32 obstacles (the
   costliest of the scenario's cases: enclosed goals, cups), planned slice by
   slice as robot_background() runs it: total instructions, slices, worst
@@ -64,6 +86,8 @@ CPU_HZ = 168_000_000
 TICK_BUDGET = 8400          # instructions per 1 ms tick (5 % of 168 MHz)
 VELOCITY_BUDGET = 1700      # instructions per velocity-loop-only tick
 MS_CYCLES = CPU_HZ // 1000
+PAIR_BUDGET = TICK_BUDGET   # instructions per authenticated command + Authenticator pair
+BUS_PAIRS_PER_S = 3200      # pairs/s at 500 kbit/s: DLC 0 command + Authenticator, 158 bits
 BUDGETS = {
     "flash_bytes": 48 * 1024,
     "ram_bytes": 16 * 1024,
@@ -104,6 +128,33 @@ def plans_per_second(plan_instructions: int, planner_tick: int, sense_tick: int,
     if plan_instructions <= 0:
         raise fwtools.ToolError(f"bad plan cost {plan_instructions}")
     return 1000.0 * background_per_ms(planner_tick, sense_tick, velocity_tick, divider) / plan_instructions
+
+
+def auth_rows(run: run_qemu.QemuRun) -> list[dict]:
+    """The command authentication's rows (PROFILECMAC, PROFILEAUTH lines)."""
+    c = {k: int(v) for k, v in run.fields("PROFILECMAC").items()}
+    a = {k: int(v) for k, v in run.fields("PROFILEAUTH").items()}
+    verifies = (c["verify_15"], c["verify_15_bad_first"], c["verify_15_bad_last"])
+    setup_budget = MS_CYCLES - TICK_BUDGET
+    return [
+        _row("thumb2_instructions_cmac_key_init", c["key_init"], INSTR_UNIT, setup_budget),
+        _row("thumb2_instructions_robot_provision_key", a["provision"], INSTR_UNIT, setup_budget),
+        _row("thumb2_instructions_aes128_encrypt_block", c["aes_block"], INSTR_UNIT, PAIR_BUDGET),
+        _row("thumb2_instructions_cmac_verify_15_bytes", c["verify_15"], INSTR_UNIT, PAIR_BUDGET),
+        _row("thumb2_instructions_cmac_verify_15_bytes_spread", max(verifies) - min(verifies),
+             "instructions (right tag vs wrong first / last byte)", 0),
+        _row("thumb2_instructions_auth_pair", a["pair_max"], INSTR_UNIT, PAIR_BUDGET),
+        _row("thumb2_instructions_auth_pair_mean", a["pair_mean"], INSTR_UNIT),
+        _row("thumb2_instructions_auth_pair_first", a["pair_first"], INSTR_UNIT + ", reservation stored in RAM"),
+        _row("thumb2_instructions_auth_hold_command", a["hold_max"], INSTR_UNIT),
+        _row("thumb2_instructions_auth_authenticator", a["authenticator_max"], INSTR_UNIT),
+        _row("thumb2_instructions_auth_pair_forged", a["forged_pair"], INSTR_UNIT, PAIR_BUDGET),
+        _row("thumb2_instructions_auth_pair_replayed", a["replayed_pair"], INSTR_UNIT, PAIR_BUDGET),
+        _row("auth_cpu_share_saturated_bus_percent",
+             round(100.0 * BUS_PAIRS_PER_S * max(a["pair_max"], a["forged_pair"]) / CPU_HZ, 1),
+             f"% of 168 MHz at {BUS_PAIRS_PER_S} pairs/s (estimate: 1 instruction ~ 1 cycle)",
+             round(100.0 * BUS_PAIRS_PER_S * PAIR_BUDGET / CPU_HZ, 1)),
+    ]
 
 
 def rows_from_run(run: run_qemu.QemuRun) -> list[dict]:
@@ -163,6 +214,7 @@ def rows_from_run(run: run_qemu.QemuRun) -> list[dict]:
             _row("thumb2_instructions_planner_direction_32_near_boxes", pb["planner_direction_32_near"],
                  INSTR_UNIT),
         ]
+        rows += auth_rows(run)
         # the guide plan: its slices in closed loop (corridor) and its worst case
         slice_budget = MS_CYCLES - max(worst_planner, worst_sense, TICK_BUDGET)
         closed = max((int(slices[m]["slice_max"]) for m in ("robust", "auto")))
