@@ -39,10 +39,10 @@ PORT_LDFLAGS := $(ARM_ARCH_FLAGS) -nostartfiles --specs=nano.specs -T$(PORT_DIR)
 # Chip-independent port logic (also built natively for the cmocka tests).
 PORT_LOGIC_SRC := $(PORT_DIR)/src/can_ring.c $(PORT_DIR)/src/bxcan_calc.c \
 	$(PORT_DIR)/src/port_logic.c $(PORT_DIR)/src/fmt.c $(PORT_DIR)/src/loopback_plant.c \
-	$(PORT_DIR)/src/freshness_log.c
+	$(PORT_DIR)/src/freshness_log.c $(PORT_DIR)/src/keyblock.c
 PORT_HW_SRC := $(PORT_DIR)/src/startup.c $(PORT_DIR)/src/hw_clock.c $(PORT_DIR)/src/hw_io.c \
 	$(PORT_DIR)/src/hw_motor_enc.c $(PORT_DIR)/src/hw_misc.c $(PORT_DIR)/src/main.c
-PORT_REAL_SRC := $(PORT_HW_SRC) $(PORT_DIR)/src/hw_bxcan.c $(PORT_LOGIC_SRC)
+PORT_REAL_SRC := $(PORT_HW_SRC) $(PORT_DIR)/src/hw_bxcan.c $(PORT_DIR)/src/hw_flash.c $(PORT_LOGIC_SRC)
 PORT_QEMU_SRC := $(PORT_HW_SRC) $(PORT_DIR)/src/scenario.c $(PORT_LOGIC_SRC)
 PORT_HDR := $(wildcard $(PORT_DIR)/include/*.h) $(CORE_HDR)
 
@@ -148,6 +148,14 @@ $(BUILD)/tests/port_stm32f4/test_port_bxcan_driver: $(PORT_TEST_DIR)/test_port_b
 $(BUILD)/tests/port_stm32f4-san/test_port_bxcan_driver: $(PORT_TEST_DIR)/test_port_bxcan_driver.c $(PORT_DRIVER_TEST_SRC) $(PORT_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(SAN_CFLAGS) $(PORT_TEST_CFLAGS) -DPORT_REG_MOCK $< $(PORT_DRIVER_TEST_SRC) -lcmocka -lm -o $@
+# The flash controller driver on mock registers, with the freshness log on top.
+PORT_FLASH_TEST_SRC := $(PORT_DIR)/src/hw_flash.c $(PORT_LOGIC_SRC)
+$(BUILD)/tests/port_stm32f4/test_port_flash_driver: $(PORT_TEST_DIR)/test_port_flash_driver.c $(PORT_FLASH_TEST_SRC) $(PORT_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) $(PORT_TEST_CFLAGS) -DPORT_REG_MOCK $< $(PORT_FLASH_TEST_SRC) -lcmocka -lm -o $@
+$(BUILD)/tests/port_stm32f4-san/test_port_flash_driver: $(PORT_TEST_DIR)/test_port_flash_driver.c $(PORT_FLASH_TEST_SRC) $(PORT_HDR)
+	@mkdir -p $(dir $@)
+	$(CC) $(SAN_CFLAGS) $(PORT_TEST_CFLAGS) -DPORT_REG_MOCK $< $(PORT_FLASH_TEST_SRC) -lcmocka -lm -o $@
 # The QEMU scenario compiled natively against the native core: its SCENARIO
 # line must equal the Thumb-2 image's (tests/python/port).
 $(PORT_NATIVE_SCEN): $(PORT_TEST_DIR)/scenario_native.c $(PORT_DIR)/src/scenario.c $(PORT_LOGIC_SRC) $(PORT_HDR) $(CORE_LIB)

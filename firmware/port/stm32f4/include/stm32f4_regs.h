@@ -116,6 +116,28 @@ typedef struct {
 #define FLASH_ACR_PRFTEN     (1u << 8)
 #define FLASH_ACR_ICEN       (1u << 9)
 #define FLASH_ACR_DCEN       (1u << 10)
+#define FLASH_ACR_ICRST      (1u << 11)  /* write only while ICEN = 0 */
+#define FLASH_ACR_DCRST      (1u << 12)  /* write only while DCEN = 0 */
+/* FLASH_KEYR (3.9.2): KEY1 then KEY2 unlocks FLASH_CR; a wrong write locks
+ * it until the next reset (3.6.1). */
+#define FLASH_KEY1           0x45670123u
+#define FLASH_KEY2           0xCDEF89ABu
+/* FLASH_SR (3.9.4): the error flags are cleared by writing 1 */
+#define FLASH_SR_EOP         (1u << 0)
+#define FLASH_SR_OPERR       (1u << 1)
+#define FLASH_SR_WRPERR      (1u << 4)   /* write-protected sector */
+#define FLASH_SR_PGAERR      (1u << 5)   /* misaligned */
+#define FLASH_SR_PGPERR      (1u << 6)   /* access size != PSIZE */
+#define FLASH_SR_PGSERR      (1u << 7)   /* sequence error */
+#define FLASH_SR_BSY         (1u << 16)
+#define FLASH_SR_ERRORS      (FLASH_SR_OPERR | FLASH_SR_WRPERR | FLASH_SR_PGAERR | FLASH_SR_PGPERR | FLASH_SR_PGSERR)
+/* FLASH_CR (3.9.5) */
+#define FLASH_CR_PG          (1u << 0)
+#define FLASH_CR_SER         (1u << 1)
+#define FLASH_CR_SNB_POS     3u          /* 4 bits: sector 0..11 */
+#define FLASH_CR_PSIZE_X32   (2u << 8)   /* 32-bit parallelism: 2.7..3.6 V (3.6.2) */
+#define FLASH_CR_STRT        (1u << 16)
+#define FLASH_CR_LOCK        (1u << 31)
 
 /* ------------------------------------------------- PWR (RM0090 sect. 5.4) */
 typedef struct {
@@ -365,10 +387,13 @@ typedef struct {
  * inspects, and the NVIC calls are recorded by the test. */
 extern rcc_regs_t mock_rcc;
 extern can_regs_t mock_can1;
+extern flash_regs_t mock_flash;
 #undef RCC
 #define RCC (&mock_rcc)
 #undef CAN1
 #define CAN1 (&mock_can1)
+#undef FLASH_IF
+#define FLASH_IF (&mock_flash)
 void nvic_enable_irq(uint32_t irq);
 void nvic_disable_irq(uint32_t irq);
 void nvic_set_pending(uint32_t irq);

@@ -4,17 +4,20 @@
  * calls the portable core (robot.h) once per millisecond.
  *
  * Real image (PORT_QEMU undefined):
- *   clock tree -> GPIO, log, H-bridge, encoders -> core -> bxCAN -> IWDG ->
- *   SysTick 1 kHz; then per tick: drain the CAN RX ring into
+ *   clock tree -> GPIO, log, H-bridge, encoders -> core -> key block (and,
+ *   with a key, the freshness store: may erase a flash sector, so before the
+ *   watchdog) -> bxCAN -> IWDG -> SysTick 1 kHz; then per tick: drain the CAN RX ring into
  *   robot_on_can_frame(), report CAN health, robot_tick() (timed with the
  *   DWT cycle counter), refresh the watchdog, run slices of the core's
  *   background work (robot_background: a guide plan) while the millisecond
  *   lasts, update the LEDs; once a second a log line. Between ticks the
  *   USART log is pumped, then WFI.
  *
- * QEMU image (PORT_QEMU=1, machine netduinoplus2): QEMU models no RCC and
- * no bxCAN, so the clock tree stays at its reset values and CAN is not
- * initialised; the same startup, log, SysTick and PWM code runs, the
+ * QEMU image (PORT_QEMU=1, machine netduinoplus2): QEMU models no RCC,
+ * no bxCAN and no flash controller, so the clock tree stays at its reset
+ * values, CAN is not initialised, and neither the key block nor the flash
+ * freshness store is used (the scenario's robot has no store: its HAL hooks
+ * are NULL; the flash path has never run under QEMU); the same startup, log, SysTick and PWM code runs, the
  * built-in scenario (scenario.c) replaces the operator and the loop-back
  * plant the motors and encoders. Tick cost is read from TIM2, which QEMU
  * clocks at 1 GHz of virtual time: with -icount shift=0 one instruction is
@@ -25,6 +28,10 @@
 
 #include "board.h"
 #include "can_ring.h"
+#include "flash_layout.h"
+#include "freshness_log.h"
+#include "hw_flash.h"
+#include "keyblock.h"
 #include "port_hw.h"
 #include "robot.h"
 #include "stm32f4_regs.h"
@@ -114,6 +121,49 @@ static void hal_encoders(void *ctx, uint32_t *right, uint32_t *left)
     encoder_read(right, left);
 }
 
+/* The freshness reservation in flash sectors 9 and 10 (freshness_log.h,
+ * hw_flash.c); mounted at boot only when a key is provisioned. A store
+ * programs two words (<= 0.4 ms with the CPU stalled) and never erases. */
+static freshlog_t fresh_log;
+
+static bool hal_freshness_load(void *ctx, uint32_t *reservation)
+{
+    (void)ctx;
+    return freshlog_load(&fresh_log, reservation);
+}
+
+static bool hal_freshness_store(void *ctx, uint32_t reservation)
+{
+    (void)ctx;
+    return freshlog_store(&fresh_log, reservation);
+}
+
+/* The key block (keyblock.h, written by tools/provision_key.py): valid ->
+ * mount the freshness store, provision the core, wipe the RAM copy;
+ * erased or invalid -> the robot runs open, and the log says so. */
+static void provision_from_key_block(void)
+{
+    uint8_t key[KEYBLOCK_KEY_BYTES];
+    const keyblock_status_t ks = keyblock_parse((const uint8_t *)(uintptr_t)FLASH_KEY_ADDR, key);
+    if (ks != KEYBLOCK_VALID) {
+        log_printf("key block 0x%08x: %s: running OPEN, commands are not authenticated\n",
+                   (unsigned)FLASH_KEY_ADDR, keyblock_status_text(ks));
+        return; /* nothing was copied */
+    }
+    /* Boot only: may erase a 128 KiB sector (1-2 s; 2 on the first boot). */
+    const bool writable = freshlog_mount(&fresh_log, &hw_flash_freshlog, FLASH_FRESH_SLOTS);
+    uint32_t reservation = 0u;
+    const bool stored = freshlog_load(&fresh_log, &reservation);
+    log_printf("freshness store %s%s%s, reservation %u%s, sectors erased %u, room for %u stores\n",
+               writable ? "ok" : "NOT WRITABLE (authenticated commands will be rejected auth_store_failed)",
+               fresh_log.formatted ? ", formatted" : "", fresh_log.spare_failed ? ", spare erase FAILED" : "",
+               (unsigned)reservation, stored ? "" : " (nothing stored)", (unsigned)fresh_log.erased,
+               (unsigned)freshlog_capacity(&fresh_log));
+    robot_provision_key(&robot, key);
+    keyblock_wipe(key, (uint32_t)sizeof key);
+    log_printf("key block 0x%08x valid: commands must be authenticated\n", (unsigned)FLASH_KEY_ADDR);
+}
+
 static const char *clock_text(clock_status_t s)
 {
     switch (s) {
@@ -141,10 +191,18 @@ int main(void)
     robot_config_default(&config);
     config.node_id = (uint8_t)PORT_NODE_ID;
     config.build_id = (uint16_t)PORT_BUILD_ID;
-    const robot_hal_t hal = {NULL, hal_can_send, hal_motor, hal_encoders};
+    const robot_hal_t hal = {
+        .ctx = NULL,
+        .can_send = hal_can_send,
+        .motor_set_voltage = hal_motor,
+        .encoder_read = hal_encoders,
+        .freshness_load = hal_freshness_load,
+        .freshness_store = hal_freshness_store,
+    };
     if (robot_init(&robot, &config, &hal) != 0) {
         port_fatal("robot_init rejected the configuration", PORT_NODE_ID, 0u);
     }
+    provision_from_key_block(); /* before the watchdog starts: it may erase flash */
     if (watchdog_reset) {
         robot_note_watchdog_reset(&robot);
     }

@@ -3,9 +3,11 @@
 """Check linked STM32F4 images: the vector table (initial stack pointer in
 SRAM and 8-byte aligned, every handler a Thumb address inside flash that is
 a function of the image, reserved slots zero, all 82 interrupt slots set),
-and that no floating point reached the image (no soft-float or double
+that no floating point reached the image (no soft-float or double
 helper, no VFP arithmetic instruction, the codec's *_is_in_phys_range(double)
-functions dropped by --gc-sections).
+functions dropped by --gc-sections), and that everything the image loads
+into flash lies below the reserved sectors (the freshness log and the key
+block, include/flash_layout.h), so flashing it never erases them.
 
 usage: check_image.py ELF [ELF ...]    exit 0 all good, 1 a check failed,
                                        2 bad usage / missing file
@@ -75,6 +77,24 @@ def check_no_float(syms: dict[str, fwtools.Symbol], disasm: str) -> list[str]:
     return problems
 
 
+def check_reserved_flash(headers: list[fwtools.Section], image_end: int | None) -> list[str]:
+    """Problems with where the image's loaded sections lie (empty: fine):
+    each must sit in flash below the reserved sectors."""
+    problems: list[str] = []
+    if image_end != fwtools.IMAGE_END:
+        shown = "missing" if image_end is None else f"0x{image_end:08x}"
+        problems.append(f"__flash_image_end is {shown}, expected 0x{fwtools.IMAGE_END:08x} "
+                        "(stm32f4.ld and include/flash_layout.h disagree)")
+    for sec in headers:
+        if "LOAD" not in sec.flags or sec.size == 0:
+            continue
+        if not (fwtools.FLASH_START <= sec.lma and sec.lma + sec.size <= fwtools.IMAGE_END):
+            problems.append(f"section {sec.name} loads at 0x{sec.lma:08x}..0x{sec.lma + sec.size:08x}, outside the "
+                            f"image's flash 0x{fwtools.FLASH_START:08x}..0x{fwtools.IMAGE_END:08x} "
+                            "(the freshness log and key block sectors follow it)")
+    return problems
+
+
 def check_elf(elf: Path) -> list[str]:
     syms = fwtools.symbols(elf)
     funcs = {s.addr & ~1: s.name for s in syms.values() if s.kind in "TtWw"}
@@ -89,6 +109,8 @@ def check_elf(elf: Path) -> list[str]:
     estack = syms["_estack"].addr if "_estack" in syms else None
     problems = check_vectors(words, funcs, estack)
     problems += check_no_float(syms, fwtools.disassembly(elf))
+    image_end = syms["__flash_image_end"].addr if "__flash_image_end" in syms else None
+    problems += check_reserved_flash(fwtools.section_headers(elf), image_end)
     return [f"{elf.name}: {p}" for p in problems]
 
 
@@ -114,7 +136,8 @@ def main(argv: list[str] | None = None) -> int:
         if problems:
             failed = True
         else:
-            log.info("%s: vector table ok (SP in SRAM, %d Thumb handlers in flash), no floating point",
+            log.info("%s: vector table ok (SP in SRAM, %d Thumb handlers in flash), no floating point, "
+                     "nothing in the reserved flash sectors",
                      elf.name, fwtools.CORE_VECTORS + fwtools.IRQ_VECTORS - 1 - len(fwtools.RESERVED_CORE_SLOTS))
     return 1 if failed else 0
 

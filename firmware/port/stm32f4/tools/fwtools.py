@@ -13,6 +13,12 @@ from pathlib import Path
 PREFIX = "arm-none-eabi-"
 
 FLASH_START, FLASH_END = 0x0800_0000, 0x0810_0000   # 1 MiB (RM0090 2.3)
+# include/flash_layout.h and stm32f4.ld: the image gets sectors 0-8, the
+# freshness log sectors 9 and 10, the key block sector 11.
+IMAGE_END = 0x080A_0000
+FRESHNESS_SECTORS = ((9, 0x080A_0000), (10, 0x080C_0000))
+KEYBLOCK_SECTOR, KEYBLOCK_ADDR = 11, 0x080E_0000
+SECTOR_128K = 0x2_0000
 SRAM_START, SRAM_END = 0x2000_0000, 0x2002_0000     # SRAM1 + SRAM2, 128 KiB
 CORE_VECTORS = 16
 IRQ_VECTORS = 82                                    # STM32F405/407, RM0090 table 61
@@ -61,6 +67,27 @@ def sections(elf: Path) -> dict[str, tuple[int, int]]:
         m = re.match(r"^(\.\S+)\s+(\d+)\s+(\d+)\s*$", line)
         if m:
             out[m.group(1)] = (int(m.group(2)), int(m.group(3)))
+    return out
+
+
+@dataclass(frozen=True)
+class Section:
+    name: str
+    size: int
+    vma: int
+    lma: int
+    flags: frozenset[str]
+
+
+def section_headers(elf: Path) -> list[Section]:
+    """Every section with its load address and flags (objdump -h)."""
+    out: list[Section] = []
+    lines = run([PREFIX + "objdump", "-h", str(elf)]).splitlines()
+    for i, line in enumerate(lines):
+        m = re.match(r"^\s*\d+\s+(\S+)\s+([0-9a-f]+)\s+([0-9a-f]+)\s+([0-9a-f]+)\s", line)
+        if m and i + 1 < len(lines):
+            flags = frozenset(f.strip() for f in lines[i + 1].split(",") if f.strip())
+            out.append(Section(m.group(1), int(m.group(2), 16), int(m.group(3), 16), int(m.group(4), 16), flags))
     return out
 
 
