@@ -52,7 +52,7 @@ def _scene_times(sc: Scenario) -> list[float]:
         times.add(iv.t_from)
         if math.isfinite(iv.t_to):
             times.add(iv.t_to)
-    times.update(ev.t for ev in sc.timeline if ev.kind == "goal")
+    times.update(ev.t for ev in sc.timeline if ev.kind == "goal" and ev.applies)
     return sorted(times)
 
 
@@ -69,7 +69,7 @@ def _scene_at(sc: Scenario, t: float) -> tuple[dict[int, ObstacleShape], tuple[f
                                                          label=f"obstacle/{iv.index}/table", alpha=0.2)
     goal = sc.goal
     for ev in sc.timeline:
-        if ev.kind == "goal" and ev.t <= t:
+        if ev.kind == "goal" and ev.applies and ev.t <= t:  # a forged or missing goal is rejected
             goal = ev.data["x_y"]
     return shapes, goal
 

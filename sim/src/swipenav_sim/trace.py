@@ -31,6 +31,7 @@ COLUMNS: tuple[str, ...] = (
     "nav_state", "unreachable_reason", "clearance_m", "clearance_target_m",
 )
 COL = {name: i for i, name in enumerate(COLUMNS)}
+_INT_COLUMNS = frozenset(COL[c] for c in ("state", "nav_state", "unreachable_reason"))
 
 # The trace's state column holds Status.state; its values come from the DBC's
 # value table, not from a copy of it.
@@ -85,4 +86,6 @@ def write_trace(trace: Trace, path: str | Path) -> None:
     with p.open("w", newline="", encoding="ascii") as fh:
         fh.write(",".join(COLUMNS) + "\n")
         for row in trace.data:
-            fh.write(",".join(f"{v:.9g}" for v in row[:-1]) + f",{int(row[-1])}\n")
+            # the integer columns (state, nav_state, unreachable_reason) as
+            # integers, every other column with 9 significant digits
+            fh.write(",".join(str(int(v)) if i in _INT_COLUMNS else f"{v:.9g}" for i, v in enumerate(row)) + "\n")

@@ -89,3 +89,14 @@ def test_trace_csv_round_trip_keeps_values_and_state(tmp_path) -> None:
     back = read_trace(p)
     assert p.read_text().splitlines()[0] == ",".join(COLUMNS)
     np.testing.assert_allclose(back.data, tr.data, rtol=1e-8, atol=1e-12)
+
+
+def test_trace_csv_keeps_the_fractional_clearance_target(tmp_path) -> None:
+    tr = make_trace([0, 1, 2], [0, 0, 0], states=[0, 1, 2])
+    tr.data[:, COL["clearance_target_m"]] = 0.1
+    tr.data[:, COL["nav_state"]] = 3
+    p = tmp_path / "t.csv"
+    write_trace(tr, p)
+    back = read_trace(p)
+    np.testing.assert_allclose(back.data[:, COL["clearance_target_m"]], 0.1)
+    assert p.read_text().splitlines()[1].split(",")[COL["nav_state"]] == "3"
