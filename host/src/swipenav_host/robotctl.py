@@ -60,7 +60,9 @@ followed by an Authenticator frame with a MAC under its key. With --key FILE
 (or $SWIPENAV_KEY) robotctl first asks the robot for its freshness counter
 (AuthSyncRequest / AuthSync, whose MAC it checks), then signs every command;
 a command rejected auth_replayed / auth_stale (the robot restarted, or
-another sender used the key meanwhile) is resynchronised and sent once more.
+another sender used the key meanwhile) or auth_missing (another sender's
+frame came between it and its Authenticator) is resynchronised and sent once
+more; auth_bad_mac means another key (exit 1).
 The key file holds 32 hex digits and must be mode 0600 or 0400.
 """
 
@@ -550,9 +552,11 @@ class Session:
             if d.name == "CommandReject" and int(d.signals["rejected_id"]) in cmd_ids:
                 name, sig = reject_names(d.signals)
                 reason = str(d.signals["reason"])
-                if self.signer is not None and reason in secoc.RESYNC_REJECTS and not resent:
-                    log.warning("node %d rejected %s: %s (the robot restarted, or another sender used the key "
-                                "meanwhile): resynchronising and sending it once more", self.node, name, reason)
+                if self.signer is not None and reason in secoc.RESYNC_REJECTS + ("auth_missing",) and not resent:
+                    # replayed / stale: the robot restarted, or another sender used the key meanwhile;
+                    # missing: another sender's frame came between ours and its Authenticator
+                    log.warning("node %d rejected %s: %s: resynchronising and sending it once more",
+                                self.node, name, reason)
                     self.sync(bus, max(self.args.wait, 0.5))
                     resent, answer = True, None
                     sent_at = self._send_frames(bus, frames)
