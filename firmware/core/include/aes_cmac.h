@@ -7,6 +7,11 @@
  * data (the S-box is computed, not looked up), so the time and the memory
  * accesses of a verification leak nothing about the key or the expected tag.
  * C99, integer only, no heap; the expanded key lives in the caller's struct.
+ * Bitsliced (aes_cmac.c): on the Cortex-M4 one block is about 3,900
+ * instructions, cmac_verify of a one-block message about 4,200 (make
+ * port-bench). Checked by tests/c/test_aes_cmac.c (FIPS 197, RFC 4493),
+ * tests/python/firmware/test_firmware_cmac_*.py (the cryptography package,
+ * valgrind memcheck) and tests/fuzz/fuzz_cmac_verify.c.
  */
 #ifndef SWIPENAV_AES_CMAC_H
 #define SWIPENAV_AES_CMAC_H
