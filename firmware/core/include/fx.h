@@ -24,10 +24,11 @@
 typedef int32_t fx_t;      /* Q16.16 */
 typedef int32_t fx_unit_t; /* Q2.30 */
 
-#define FX_FRAC_BITS 16
-#define FX_ONE ((fx_t)65536)                 /* 1 << FX_FRAC_BITS */
-#define FX_UNIT_FRAC_BITS 30
-#define FX_UNIT_ONE ((fx_unit_t)0x40000000) /* 1 << FX_UNIT_FRAC_BITS */
+/* 1.0 in each format, written out (2^16, 2^30): a shift of a signed 1 would
+ * be well defined here, but MISRA C:2012 rule 10.1 wants no signed operand
+ * on a shift where there is no need for one. */
+#define FX_ONE ((fx_t)65536)
+#define FX_UNIT_ONE ((fx_unit_t)0x40000000)
 
 /* Compile-time constant from a decimal literal: FX_CONST(0.4) is folded by the
  * compiler to an integer, so no floating point reaches the object code. Use it
@@ -42,7 +43,15 @@ typedef int32_t fx_unit_t; /* Q2.30 */
 /* The core relies on >> of a negative signed value being an arithmetic
  * (sign-extending) shift. C99 leaves it implementation-defined (6.5.7);
  * GCC defines it as arithmetic for every target, and this check stops any
- * other compiler that does not. */
+ * other compiler that does not.
+ *
+ * Shifts of signed values are the fixed-point arithmetic's rescaling and are
+ * intended: x >> n on a signed Q value is floor(x / 2^n) (rounded versions
+ * add 2^(n-1) first), and x << n, or x * ((int64_t)1 << n), is used only where
+ * the comment at the use bounds the result inside the type. Shift counts are
+ * plain int where they come from a normalisation (clz) whose range is stated.
+ * This is the MISRA C:2012 rule 10.1 deviation recorded in
+ * firmware/core/misra-deviations.toml. */
 #if (-1 >> 1) != -1
 #error "swipenav core needs arithmetic right shift of negative integers"
 #endif
