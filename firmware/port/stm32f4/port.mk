@@ -4,6 +4,7 @@
 #   make firmware        build/firmware/stm32f4/swipenav.{elf,bin,hex,map}
 #   make firmware-qemu   build/firmware/stm32f4-qemu/swipenav-qemu.elf (netduinoplus2)
 #   make flash           program a board over ST-LINK with OpenOCD
+#   make provision KEY=F the key block of a robot (build/firmware/keyblock-NAME.*)
 #   make port-test-c     cmocka tests of the port's pure logic (native)
 #   make port-check      both images, vector table, no float, QEMU boot test
 #   make port-bench      build/bench/mcu.part.json (flash, RAM, stack, tick cost)
@@ -124,6 +125,15 @@ port-objs: $(patsubst $(PORT_DIR)/src/%.c,$(FW_DIR)/obj/port/%.o,$(filter-out $(
 # Program a board through its ST-LINK (STM32F4DISCOVERY: the on-board one).
 flash: $(FW_ELF)
 	$(OPENOCD) -f $(OPENOCD_INTERFACE) -f $(OPENOCD_TARGET) -c "program $(FW_ELF) verify reset exit"
+
+# Write the key block of one robot (its key file from `robotctl keygen -o
+# FILE`): build/firmware/keyblock-NAME.{bin,hex} for sector 11, and print the
+# st-flash / openocd command. README "Provision a robot".
+PROVISION_DIR := $(BUILD)/firmware
+.PHONY: provision
+provision:
+	@if [ -z '$(KEY)' ]; then echo "port.mk: usage: make provision KEY=robot1.key (a key file from robotctl keygen -o FILE)" >&2; exit 2; fi
+	@$(if $(wildcard $(PY)),$(PY),$(PORT_PY)) $(PORT_DIR)/tools/provision_key.py '$(KEY)' --out-dir $(PROVISION_DIR)
 
 # ---- native cmocka tests of the pure logic
 PORT_TEST_DIR := tests/c/port_stm32f4
