@@ -16,8 +16,9 @@
  * QEMU image (PORT_QEMU=1, machine netduinoplus2): QEMU models no RCC,
  * no bxCAN and no flash controller, so the clock tree stays at its reset
  * values, CAN is not initialised, and neither the key block nor the flash
- * freshness store is used (the scenario's robot has no store: its HAL hooks
- * are NULL; the flash path has never run under QEMU); the same startup, log, SysTick and PWM code runs, the
+ * freshness store is used (the scenario's keyed robot keeps its
+ * reservation in a RAM word, scenario.c; the flash path has never run
+ * under QEMU); the same startup, log, SysTick and PWM code runs, the
  * built-in scenario (scenario.c) replaces the operator and the loop-back
  * plant the motors and encoders. Tick cost is read from TIM2, which QEMU
  * clocks at 1 GHz of virtual time: with -icount shift=0 one instruction is
