@@ -185,3 +185,28 @@ def test_the_core_deviations_file_is_well_formed() -> None:
     for d in devs.deviations:
         assert len(d.reason) > 40, f"rule {d.rule}: a reason, not a word"
         assert d.places and all(p.file.startswith("firmware/core/") for p in d.places)
+
+
+@pytest.mark.parametrize("source", ["firmware/core/src/guide.c", "firmware/core/src/odometry.c",
+                                    "firmware/core/src/robot_can.c"])
+def test_function_places_agree_with_cppcheck_scopes(tmp_path: Path, source: str) -> None:
+    """The checker's function of a line (its own brace scan) is the function cppcheck's dump says."""
+    sys.path.insert(0, str(CHECKER.parent))
+    sys.path.insert(0, "/usr/lib/x86_64-linux-gnu/cppcheck/addons")
+    try:
+        import check_misra  # noqa: PLC0415
+        import cppcheckdata  # noqa: PLC0415
+    finally:
+        del sys.path[:2]
+    tree = _tree(tmp_path)
+    shutil.copy(ROOT / source, tree / source)
+    subprocess.run(["cppcheck", "--quiet", "--std=c99", "--dump", "-Ifirmware/core/include",
+                    "-Ifirmware/protocol", source], cwd=tree, check=True, capture_output=True, timeout=120)
+    cfg = cppcheckdata.CppcheckData(str(tree / (source + ".dump"))).configurations[0]
+    scopes = [(s.bodyStart.file, s.className, s.bodyStart.linenr, s.bodyEnd.linenr)
+              for s in cfg.scopes if s.type == "Function" and s.bodyStart is not None]
+    assert len([s for s in scopes if s[0] == source]) >= 5
+    index = check_misra.SourceIndex(tree)
+    for file, name, first, last in scopes:
+        for line in (first, (first + last) // 2, last):
+            assert index.function(file, line) == name, f"{file}:{line}"
