@@ -166,6 +166,15 @@ $(BUILD)/tests/port_stm32f4/test_port_flash_driver: $(PORT_TEST_DIR)/test_port_f
 $(BUILD)/tests/port_stm32f4-san/test_port_flash_driver: $(PORT_TEST_DIR)/test_port_flash_driver.c $(PORT_FLASH_TEST_SRC) $(PORT_HDR)
 	@mkdir -p $(dir $@)
 	$(CC) $(SAN_CFLAGS) $(PORT_TEST_CFLAGS) -DPORT_REG_MOCK $< $(PORT_FLASH_TEST_SRC) -lcmocka -lm -o $@
+# The port's authentication boot path (key block, freshness log) with the
+# real core: needs the core library.
+PORT_CORE_TEST_CFLAGS := $(PORT_TEST_CFLAGS) -Itests/c/support
+$(BUILD)/tests/port_stm32f4/test_port_freshness_core: $(PORT_TEST_DIR)/test_port_freshness_core.c $(PORT_LOGIC_SRC) $(PORT_HDR) $(CORE_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) $(PORT_CORE_TEST_CFLAGS) $< $(PORT_LOGIC_SRC) tests/c/support/robot_assert_cmocka.c $(CORE_LIB) -lcmocka -lm -o $@
+$(BUILD)/tests/port_stm32f4-san/test_port_freshness_core: $(PORT_TEST_DIR)/test_port_freshness_core.c $(PORT_LOGIC_SRC) $(PORT_HDR) $(CORE_SAN_LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(SAN_CFLAGS) $(PORT_CORE_TEST_CFLAGS) $< $(PORT_LOGIC_SRC) tests/c/support/robot_assert_cmocka.c $(CORE_SAN_LIB) -lcmocka -lm -o $@
 # The QEMU scenario compiled natively against the native core: its SCENARIO
 # line must equal the Thumb-2 image's (tests/python/port).
 $(PORT_NATIVE_SCEN): $(PORT_TEST_DIR)/scenario_native.c $(PORT_DIR)/src/scenario.c $(PORT_LOGIC_SRC) $(PORT_HDR) $(CORE_LIB)
