@@ -199,3 +199,16 @@ def test_port_real_image_reads_its_key_block_under_qemu(images, tmp_path):
     out = _boot_real_image_with(images, tmp_path, damaged)
     assert "key block 0x080e0000: CRC mismatch (damaged): running OPEN" in out, out[:800]
     assert "freshness store" not in out  # an open robot does not touch the flash
+
+
+def test_port_main_provisions_before_the_watchdog_and_the_loop_start():
+    """The store's mount may erase a sector for up to 2 s: in the real image
+    it must run before iwdg_start (100 ms) and the 1 ms loop."""
+    src = (PORT / "src" / "main.c").read_text()
+    real = src[:src.index("/* ================================================================ QEMU image */")]
+    body = real[real.index("int main(void)"):]
+    order = [body.index(s) for s in ("robot_init(", "provision_from_key_block();", "iwdg_start(",
+                                     "systick_start_1khz(", "for (;;)")]
+    assert order == sorted(order)
+    helper = real[real.index("static void provision_from_key_block(void)"):real.index("int main(void)")]
+    assert helper.index("freshlog_mount(") < helper.index("robot_provision_key(") < helper.index("keyblock_wipe(")
