@@ -243,7 +243,9 @@ def run_cppcheck(root: Path, sources: list[str], includes: list[str], defines: l
                  xml_out: Path) -> None:
     xml_out.parent.mkdir(parents=True, exist_ok=True)
     cmd = ["cppcheck", "--quiet", f"--std={std}", f"--addon={ADDON_JSON}", "--xml", f"--output-file={xml_out}",
-           "--suppress=missingIncludeSystem"]
+           # a project header not found is an error (the analysis would be
+           # of other code); the C library's headers are cppcheck's own.
+           "--enable=missingInclude", "--suppress=missingIncludeSystem"]
     cmd += [f"-I{i}" for i in includes] + [f"-D{d}" for d in defines] + sources
     LOG.debug("running %s", " ".join(cmd))
     try:

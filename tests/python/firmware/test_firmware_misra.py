@@ -64,12 +64,13 @@ def _tree(tmp: Path) -> Path:
     return tmp
 
 
-def _check(tree: Path, deviations: str) -> subprocess.CompletedProcess[str]:
+def _check(tree: Path, deviations: str,
+           includes: tuple[str, ...] = ("-Ifirmware/core/include", "-Ifirmware/protocol")
+           ) -> subprocess.CompletedProcess[str]:
     dev = tree / "deviations.toml"
     dev.write_text(deviations)
     return subprocess.run(
-        [sys.executable, str(CHECKER), "--root", str(tree), "--deviations", str(dev),
-         "-Ifirmware/core/include", "-Ifirmware/protocol", SOURCE],
+        [sys.executable, str(CHECKER), "--root", str(tree), "--deviations", str(dev), *includes, SOURCE],
         capture_output=True, text=True, timeout=120)
 
 
@@ -152,6 +153,14 @@ def test_a_deviation_that_matches_nothing_is_stale(baseline: tuple[Path, str]) -
     assert not _findings(res.stdout)
     assert re.search(r"deviations\.toml: stale deviation: rule 16\.4 at \{file='firmware/core/src/follower\.c', "
                      r"snippet='switch \('\} matches no finding", res.stdout), res.stdout
+
+
+def test_a_missing_project_header_fails(baseline: tuple[Path, str]) -> None:
+    """Without the core's include path the analysis would be of other code: that is a failure too."""
+    tree, covered = baseline
+    res = _check(tree, covered, includes=("-Ifirmware/protocol",))
+    assert res.returncode == 1
+    assert re.search(r"^\S+:\d+: cppcheck missingInclude: ", res.stdout, re.MULTILINE), res.stdout
 
 
 @pytest.mark.parametrize(("deviations", "message"), [
