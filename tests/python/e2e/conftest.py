@@ -28,7 +28,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from e2e_support import HERE, IFACE, SIL_CAN, SIL_LOCKSTEP, Recorder, SilFactory, vcan_problem  # noqa: E402
+from e2e_support import (HERE, IFACE, SIL_CAN, SIL_LOCKSTEP, Recorder, SilFactory, can_controller_problem,  # noqa: E402
+                         sja1000_pair_names, vcan_problem)
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -71,3 +72,33 @@ def recorder_factory() -> Iterator[Callable[..., Recorder]]:
         r.close()
 
 
+@pytest.fixture(scope="module")
+def sja1000_pair() -> tuple[str, str]:
+    """(robot_iface, host_iface), e.g. ("can0", "can1"): two SJA1000 CAN
+    controllers (QEMU kvaser_pci boards driven by the kernel's kvaser_pci,
+    sja1000 and can-dev drivers) on one emulated bus, up at 500 kbit/s with
+    restart-ms 100, as `tools/vcan-vm/run --sja1000` brings them up (`make
+    test-vcan` boots with it).
+
+    Run the robot on robot_iface (`sils.start(node, interface=robot_iface)`)
+    and everything of the host (gesture-daemon and robotctl with `--channel
+    host_iface`, `Recorder(host_iface, ...)`) on host_iface: every frame then
+    crosses both controllers and their driver. Unlike vcan0, a socket on one
+    side sees the other side's frames only once they crossed the bus; its own
+    side's frames come back as the driver's echo of a completed transmission.
+    QEMU models neither bit timing nor ACK/error counting (see
+    tools/vcan-vm/README.md): TEC/REC stay 0 whatever happens on the bus.
+    e2e_support.can_link(iface) gives the driver's view (`ip -details -json`).
+
+    Outside a VM booted with --sja1000 the test is skipped with the reason;
+    inside one (SWIPENAV_REQUIRE_SJA1000=1, set by the runner's guest side)
+    a missing, unbound or down interface fails the test.
+    """
+    robot, host = sja1000_pair_names()
+    problems = [p for p in (can_controller_problem(robot), can_controller_problem(host)) if p]
+    if problems:
+        if os.environ.get("SWIPENAV_REQUIRE_SJA1000") == "1":
+            pytest.fail(f"SWIPENAV_REQUIRE_SJA1000=1 (tools/vcan-vm/run --sja1000) but {'; '.join(problems)}")
+        pytest.skip(f"needs the SJA1000 pair {robot},{host} of `tools/vcan-vm/run --sja1000` "
+                    f"(`make test-vcan` boots with it): {'; '.join(problems)}")
+    return robot, host

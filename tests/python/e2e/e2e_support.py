@@ -4,6 +4,7 @@ real-time SIL processes, firmware constants. See conftest.py."""
 
 from __future__ import annotations
 
+import errno
 import json
 import logging
 import os
@@ -73,6 +74,49 @@ def vcan_problem(ifname: str) -> str | None:
     return None
 
 
+# ------------------------------------------------------------------ SJA1000 pair
+
+def sja1000_pair_names() -> tuple[str, str]:
+    """(robot side, host side) of `tools/vcan-vm/run --sja1000`, from its
+    SWIPENAV_SJA1000_PAIR (default can0,can1)."""
+    names = os.environ.get("SWIPENAV_SJA1000_PAIR", "can0,can1").split(",")
+    if len(names) != 2 or not all(names):
+        raise pytest.UsageError(f"SWIPENAV_SJA1000_PAIR must be two interfaces like can0,can1, got {names!r}")
+    return names[0], names[1]
+
+
+def can_controller_problem(ifname: str) -> str | None:
+    """None when ifname is a CAN controller bound to a kernel driver, up, and
+    a CAN_RAW socket binds to it; else why not."""
+    problem = vcan_problem(ifname)
+    if problem is not None:
+        return problem
+    drv = Path("/sys/class/net") / ifname / "device" / "driver"
+    if not drv.exists():
+        return f"{ifname} has no device driver (a vcan, not a controller)"
+    if "UP" not in can_link(ifname).get("flags", []):
+        return f"{ifname} ({drv.resolve().name}) is down"
+    return None
+
+
+def can_link(ifname: str) -> dict[str, Any]:
+    """iproute2's `ip -details -statistics -json link show IF`: the driver's
+    view (linkinfo.info_data.state and .berr_counter, linkinfo.info_xstats,
+    stats64)."""
+    out = subprocess.run(["ip", "-details", "-statistics", "-json", "link", "show", "dev", ifname],
+                         capture_output=True, text=True, timeout=30)
+    if out.returncode != 0:
+        raise AssertionError(f"ip link show {ifname}: {out.stderr.strip()}")
+    return json.loads(out.stdout)[0]
+
+
+def ip_link_set(ifname: str, *args: str) -> None:
+    """`ip link set IF ARGS...` (iproute2; root inside the VM)."""
+    out = subprocess.run(["ip", "link", "set", ifname, *args], capture_output=True, text=True, timeout=30)
+    if out.returncode != 0:
+        raise AssertionError(f"ip link set {ifname} {' '.join(args)}: {out.stderr.strip()}")
+
+
 # ------------------------------------------------------------------ firmware facts
 
 def robot_config_define(name: str) -> str:
@@ -126,6 +170,7 @@ class Recorder:
         self.bus = can.Bus(interface="socketcan", channel=channel, can_filters=list(filters) if filters else None,
                            receive_own_messages=receive_own)
         self._frames: list[Frame] = []
+        self.net_down: list[float] = []  # when the interface reported ENETDOWN
         self._by_id: dict[int, list[Frame]] = {}
         self._lock = threading.Lock()
         self._cond = threading.Condition(self._lock)
@@ -137,8 +182,14 @@ class Recorder:
         while not self._stop.is_set():
             try:
                 msg = self.bus.recv(0.05)
-            except can.CanError as exc:  # pragma: no cover - bus vanished
-                log.error("recorder: %s", exc)
+            except can.CanError as exc:
+                # A controller taken down (ip link set canN down) reports
+                # ENETDOWN once to every socket bound to it; they work again
+                # once it is up. Anything else: the bus vanished.
+                if getattr(exc, "error_code", None) == errno.ENETDOWN:
+                    self.net_down.append(time.time())
+                    continue
+                log.error("recorder: %s", exc)  # pragma: no cover
                 return
             if msg is None or msg.is_error_frame or msg.is_extended_id or msg.is_remote_frame or msg.is_fd:
                 continue
@@ -259,12 +310,12 @@ class SilFactory:
         self.started: list[Sil] = []
 
     def start(self, node: int, *, speed: float = 1.0, config: str | None = None, duration: float = 120.0,
-              rt_priority: int | None = 50, extra: Sequence[str] = ()) -> Sil:
+              rt_priority: int | None = 50, extra: Sequence[str] = (), interface: str = IFACE) -> Sil:
         tag = f"sil-node{node}-{len(self.started)}"
         stats = self.tmp / f"{tag}.stats.json"
         trace = self.tmp / f"{tag}.trace.csv"
         errf = self.tmp / f"{tag}.stderr"
-        cmd = [str(SIL_CAN), "--interface", IFACE, "--node", str(node), "--plant", str(PLANT),
+        cmd = [str(SIL_CAN), "--interface", interface, "--node", str(node), "--plant", str(PLANT),
                "--speed", repr(speed), "--duration", repr(duration), "--stats", str(stats),
                "--trace", str(trace), "--trace-every", "10", "--stats-interval", "0"]
         if config is not None:
