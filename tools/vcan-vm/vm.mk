@@ -6,8 +6,9 @@
 #   make sil-can       build $(BUILD)/sim/swipenav-sil-can
 #   make sil           start the real-time SIL on vcan0 to play with (host
 #                      with vcan; see README "A session on vcan0")
-#   make test-vcan     tests/python/e2e through tools/vcan-vm/with-vcan --vivid (one
-#                      VM boot for the whole module when the host has no vcan)
+#   make test-vcan     tests/python/e2e through tools/vcan-vm/with-vcan --vivid
+#                      --sja1000 (one VM boot for the whole module: vcan0, vivid
+#                      and the SJA1000 pair can0/can1 together)
 #   make bench-vcan    w_o round trip over vcan0 -> $(BUILD)/bench/vcan_latency.part.json
 #   make vcan-vm       fetch the kernel and build the initramfs only
 
@@ -50,7 +51,7 @@ sil: setup $(SIL_CAN_BIN)
 E2E_PYTEST := $(PYTEST) -q tests/python/e2e -p no:cacheprovider
 
 test-vcan: setup $(SIL_CAN_BIN) $(SIL_BIN)
-	@$(VCAN_RUN) --vcan vcan0 --vivid --timeout 1800 -- $(E2E_PYTEST)
+	@$(VCAN_RUN) --vcan vcan0 --vivid --sja1000 --timeout 1800 -- $(E2E_PYTEST)
 
 bench-vcan: setup $(SIL_CAN_BIN)
 	@mkdir -p $(BUILD)/bench
