@@ -227,3 +227,37 @@ def cfg(tmp_path: Path, k: Path) -> Path:
 def test_help_names_the_key() -> None:
     text = daemon.build_parser().format_help()
     assert "--key FILE" in text and "[security]" in text
+
+
+def test_an_answer_to_another_hosts_request_does_not_count_as_a_mismatch(channel) -> None:
+    """Two hosts on one bus: the AuthSync answering robotctl's nonce arrives
+    at the daemon first and does not verify; its own answer still syncs."""
+    import can
+
+    from swipenav_host import protocol, secoc
+    from swipenav_host.canlink import CanLink
+
+    robot = can.Bus(interface="virtual", channel=channel)
+    link = CanLink(0, {"interface": "virtual", "channel": channel}, signer=secoc.CommandSigner(KEY, 0))
+    try:
+        link.poll()  # opens the bus: AuthSyncRequest
+        req = robot.recv(1.0)
+        assert req is not None and req.arbitration_id == protocol.can_id(0, secoc.SYNC_REQUEST_ID)
+        assert link.auth_state == "syncing" and not link.auth_ready
+        sync_id = protocol.can_id(0, secoc.SYNC_ID)
+        other = secoc.sync_data(KEY, 0, b"\x01\x02\x03\x04", 70)  # someone else's nonce
+        robot.send(can.Message(arbitration_id=sync_id, data=other, is_extended_id=False))
+        robot.send(can.Message(arbitration_id=sync_id, data=secoc.sync_data(KEY, 0, bytes(req.data), 70),
+                               is_extended_id=False))
+        assert wait_for(lambda: (link.poll(), link.auth_state == "synced")[1], timeout=2.0)
+        # held until now, the info request went out at once, signed with 71
+        assert link.signer is not None and link.signer.counter == 72
+        frames = []
+        while (m := robot.recv(0.2)) is not None:
+            frames.append(m)
+        assert [f.arbitration_id & 0x1F for f in frames][:2] == [5, secoc.AUTHENTICATOR_ID]
+        assert frames[1].data[1:4] == (71).to_bytes(3, "little")
+        assert frames[1].data[4:] == secoc.command_mac(KEY, 0, 5, bytes(frames[0].data), 71)
+    finally:
+        link.close()
+        robot.shutdown()
