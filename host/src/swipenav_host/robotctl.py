@@ -629,10 +629,28 @@ class Session:
                 n += 1
                 nxt += period
                 time.sleep(max(0.0, nxt - time.monotonic()))
+                if self.signer is not None and self._heartbeat_stale(bus):
+                    log.warning("node %d rejects the heartbeats as replayed/stale (it restarted, or another "
+                                "sender used the key): resynchronising", self.node)
+                    self.sync(bus, 1.0)
             self.emit({"event": "heartbeats", "node": self.node, "count": n}, f"sent {n} heartbeats to node {self.node}")
             return 0
         finally:
             bus.shutdown()
+
+    def _heartbeat_stale(self, bus: can.BusABC) -> bool:
+        """Whether a Heartbeat reject replayed/stale came in (drains what is waiting)."""
+        stale = False
+        hb = protocol.message("Heartbeat").frame_id
+        while (msg := bus.recv(timeout=0)) is not None:
+            try:
+                d = protocol.decode(msg, decode_choices=True)
+            except protocol.ProtocolError:
+                continue
+            if (d is not None and d.node_id == self.node and d.name == "CommandReject"
+                    and int(d.signals["rejected_id"]) == hb and str(d.signals["reason"]) in secoc.RESYNC_REJECTS):
+                stale = True
+        return stale
 
     def monitor(self) -> int:
         a = self.args

@@ -163,6 +163,31 @@ def test_info_and_heartbeat_are_signed(channel, robot, tmp_path) -> None:
     assert rc == 0 and r.heartbeats == 5 and r.auth_rejects == []
 
 
+def test_heartbeats_resync_after_the_robot_restarts(channel, robot, tmp_path) -> None:
+    import threading
+
+    r = robot(store={})
+    k = key_file(tmp_path)
+    res: list[int] = []
+    t = threading.Thread(target=lambda: res.append(ctl(["heartbeat", "--count", "40", "--rate", "40"], channel, k)[0]))
+    t.start()
+    assert wait_until(lambda: r.heartbeats >= 8)
+    r.restart()
+    before = r.heartbeats
+    t.join(10)
+    assert res == [0]
+    time.sleep(0.05)
+    assert r.heartbeats >= before + 25  # a few stale at most, then accepted again
+    assert {reason for _, reason in r.auth_rejects} <= {"auth_stale", "auth_replayed"}
+
+
+def wait_until(cond, timeout: float = 5.0) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not cond():
+        time.sleep(0.01)
+    return bool(cond())
+
+
 def test_the_key_can_come_from_swipenav_key(channel, robot, tmp_path, monkeypatch) -> None:
     r = robot()
     monkeypatch.setenv("SWIPENAV_KEY", str(key_file(tmp_path)))
