@@ -33,8 +33,9 @@ def _recompiled(header: str, target: str) -> set[str]:
 
 def test_a_leaf_header_rebuilds_only_its_includers(built: None) -> None:
     got = _recompiled("firmware/core/include/wheel_pi.h", "build/native/libswipenav_core.a")
-    # robot.h includes wheel_pi.h; fxmath, planner, guide, nav, follower, odometry do not
-    assert got == {"wheel_pi.c", "robot.c", "robot_can.c", "protocol_ties.c"}
+    # robot.h includes wheel_pi.h (auth.c includes robot.h for the reject
+    # reasons); fxmath, planner, guide, nav, follower, odometry, aes_cmac do not
+    assert got == {"wheel_pi.c", "robot.c", "robot_can.c", "protocol_ties.c", "auth.c"}
 
 
 def test_an_untouched_tree_rebuilds_nothing(built: None) -> None:

@@ -94,7 +94,7 @@ class MovingRobot:
             "watchdog_armed": int(self.armed), "w_o": self.w_o, "obstacle_count": len(self.obstacles),
             "unreachable_reason": 0, "fault_heartbeat_lost": int(self.hb_lost), "fault_can_error": 0,
             "fault_can_bus_off": 0, "fault_rx_overflow": 0, "fault_drive_saturated": 0, "fault_stalled": 0,
-            "fault_watchdog_reset": 0, "reject_count": self.rejects & 0xFF, "w_g": self.w_g})
+            "fault_watchdog_reset": 0, "auth_open": 1, "reject_count": self.rejects & 0xFF, "w_g": self.w_g})
 
     def _on(self, msg: can.Message, now: float) -> None:
         if msg.is_extended_id or (msg.arbitration_id >> 5) != self.node:
