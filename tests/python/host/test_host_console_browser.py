@@ -341,6 +341,8 @@ def test_console_shows_swipes_applied_w_o_and_the_moving_robot_then_the_outages(
         assert int(attr(browser, "trail", "data-points")) >= 10
         assert text(browser, "obstacle-count") == "2 in the robot's table, 2 seen on the bus"
         assert text(browser, "pose").startswith("x ")
+        # this fake robot has no key (Status.auth_open = 1): the page says so, in red
+        assert text(browser, "auth").startswith("robot OPEN") and attr(browser, "auth", "class") == "bad"
         assert attr(browser, "camera-status", "data-status") in ("ok", "ended")
         # a rejected command shows with its reason
         assert robotctl.main(can_args + ["obstacle", "remove", "7"], stdout=open(os.devnull, "w")) == 0

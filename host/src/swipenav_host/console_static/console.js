@@ -106,6 +106,19 @@ function showState(s) {
   const r = s.reject;
   setText("reject", r ? r.rejected_command + ": " + r.reason + (r.signal !== 255 ? " (signal " + r.signal + ")" : "") + " · " + s.rejects + " in all" : "none",
           r ? "bad" : "");
+  // docs/security.md: is the robot keyed (Status.auth_open), and does this
+  // daemon sign (its key, its AuthSync state)?
+  const a = s.auth;
+  const signing = a && a.signing;
+  let authText = "–", authClass = "";
+  if (st && st.auth_open) {
+    authText = "robot OPEN: it obeys unauthenticated commands from anyone on the bus" + (signing ? " (this daemon signs)" : "");
+    authClass = "bad";
+  } else if (st) {
+    authText = signing ? "robot secured · commands signed (" + a.state + ")" : "robot secured · this daemon has no key: its commands are rejected";
+    authClass = signing && a.state === "synced" ? "ok" : "bad";
+  }
+  setText("auth", authText, authClass);
   drawPlot(s);
   drawMap(s);
 }
