@@ -20,11 +20,34 @@ static int hex_value(char c)
     return -1;
 }
 
+int sil_key_parse(const char *buf, size_t n, const char *path, uint8_t key[16], char *err, size_t err_len)
+{
+    size_t i;
+    if (n == 33 && buf[32] == '\n') {
+        n = 32;
+    }
+    if (n != 32) {
+        snprintf(err, err_len, "key file %s: expected 32 hex digits and a newline (robotctl keygen writes one)", path);
+        return -1;
+    }
+    for (i = 0; i < 16; i++) {
+        const int hi = hex_value(buf[2 * i]), lo = hex_value(buf[2 * i + 1]);
+        if (hi < 0 || lo < 0) {
+            snprintf(err, err_len, "key file %s: character %zu is not a hex digit (expected 32 hex digits)",
+                     path, hi < 0 ? 2 * i + 1 : 2 * i + 2);
+            memset(key, 0, 16);
+            return -1;
+        }
+        key[i] = (uint8_t)(hi * 16 + lo);
+    }
+    return 0;
+}
+
 int sil_key_file_read(const char *path, uint8_t key[16], char *err, size_t err_len)
 {
     char buf[40];
     struct stat st;
-    size_t n, i;
+    int rc;
     const int fd = open(path, O_RDONLY | O_CLOEXEC);
     if (fd < 0) {
         snprintf(err, err_len, "key file %s: %s", path, strerror(errno));
@@ -47,48 +70,15 @@ int sil_key_file_read(const char *path, uint8_t key[16], char *err, size_t err_l
         snprintf(err, err_len, "key file %s: %s", path, strerror(errno));
         return -1;
     }
-    n = (size_t)got;
-    if (n == 33 && buf[32] == '\n') {
-        n = 32;
-    }
-    if (n != 32) {
-        snprintf(err, err_len, "key file %s: expected 32 hex digits and a newline (robotctl keygen writes one)", path);
-        return -1;
-    }
-    for (i = 0; i < 16; i++) {
-        const int hi = hex_value(buf[2 * i]), lo = hex_value(buf[2 * i + 1]);
-        if (hi < 0 || lo < 0) {
-            snprintf(err, err_len, "key file %s: character %zu is not a hex digit (expected 32 hex digits)",
-                     path, hi < 0 ? 2 * i + 1 : 2 * i + 2);
-            memset(key, 0, 16);
-            return -1;
-        }
-        key[i] = (uint8_t)(hi * 16 + lo);
-    }
+    rc = sil_key_parse(buf, (size_t)got, path, key, err, err_len);
     memset(buf, 0, sizeof buf);
-    return 0;
+    return rc;
 }
 
-int sil_freshness_file_read(const char *path, uint32_t *value, char *err, size_t err_len)
+int sil_freshness_parse(const char *buf, size_t n, const char *path, uint32_t *value, char *err, size_t err_len)
 {
-    char buf[24];
-    size_t n, i;
+    size_t i;
     unsigned long long v = 0;
-    FILE *f = fopen(path, "rb");
-    if (f == NULL) {
-        if (errno == ENOENT) {
-            return 0;
-        }
-        snprintf(err, err_len, "freshness file %s: %s", path, strerror(errno));
-        return -1;
-    }
-    n = fread(buf, 1, sizeof buf, f);
-    const int bad_read = ferror(f);
-    fclose(f);
-    if (bad_read) {
-        snprintf(err, err_len, "freshness file %s: read error", path);
-        return -1;
-    }
     if (n > 0 && buf[n - 1] == '\n') {
         n--;
     }
@@ -108,7 +98,29 @@ int sil_freshness_file_read(const char *path, uint32_t *value, char *err, size_t
         return -1;
     }
     *value = (uint32_t)v;
-    return 1;
+    return 0;
+}
+
+int sil_freshness_file_read(const char *path, uint32_t *value, char *err, size_t err_len)
+{
+    char buf[24];
+    size_t n;
+    FILE *f = fopen(path, "rb");
+    if (f == NULL) {
+        if (errno == ENOENT) {
+            return 0;
+        }
+        snprintf(err, err_len, "freshness file %s: %s", path, strerror(errno));
+        return -1;
+    }
+    n = fread(buf, 1, sizeof buf, f);
+    const int bad_read = ferror(f);
+    fclose(f);
+    if (bad_read) {
+        snprintf(err, err_len, "freshness file %s: read error", path);
+        return -1;
+    }
+    return sil_freshness_parse(buf, n, path, value, err, err_len) == 0 ? 1 : -1;
 }
 
 bool sil_freshness_file_write(const char *path, uint32_t value)

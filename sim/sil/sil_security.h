@@ -17,7 +17,15 @@
 #include <stddef.h>
 #include <stdint.h>
 
-/* 0 and key[] filled, or -1 with a one-line reason in err. */
+/* The contents of a key file, buf[0..n-1] (path only names it in err): 0
+ * and key[] filled, or -1 with a one-line reason in err. */
+int sil_key_parse(const char *buf, size_t n, const char *path, uint8_t key[16], char *err, size_t err_len);
+
+/* The contents of a freshness file: 0 and *value set, or -1 with a reason. */
+int sil_freshness_parse(const char *buf, size_t n, const char *path, uint32_t *value, char *err, size_t err_len);
+
+/* Read and check a key file (also its mode): 0 and key[] filled, or -1 with
+ * a one-line reason in err. */
 int sil_key_file_read(const char *path, uint8_t key[16], char *err, size_t err_len);
 
 /* Read the freshness file: 1 and *value set; 0 when it does not exist (a

@@ -22,7 +22,7 @@ FUZZ_SECONDS ?= 60
 FUZZ_SMOKE_SECONDS ?= 3
 FUZZ_DIR := $(BUILD)/fuzz
 FUZZ_OBJ := $(FUZZ_DIR)/obj
-FUZZ_NAMES := robot_commands candump sil_conf plant_file cmac_verify
+FUZZ_NAMES := robot_commands candump sil_conf plant_file cmac_verify sil_security
 FUZZ_BINS := $(foreach n,$(FUZZ_NAMES),$(FUZZ_DIR)/bin/fuzz_$(n))
 FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 # clang warns about what GCC does not know; the code is held to CWARN by GCC
