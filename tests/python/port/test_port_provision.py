@@ -95,9 +95,6 @@ def test_port_provision_refuses_a_bad_key_file_with_one_line_and_status_2(tmp_pa
     errors = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"]
     assert len(errors) == 1 and "\n" not in errors[0] and says in errors[0], errors
     assert not out.exists() or not list(out.iterdir())  # nothing written
-    # the built-in fallback (no host package) refuses it the same way
-    with pytest.raises(provision_key.ProvisionError, match=re.escape(says)):
-        provision_key._fallback_load_key_file(key)
 
 
 def test_port_provision_refuses_a_missing_file_a_directory_and_a_bad_name(tmp_path, caplog):
@@ -111,7 +108,7 @@ def test_port_provision_refuses_a_missing_file_a_directory_and_a_bad_name(tmp_pa
     assert not (tmp_path.parent / "keyblock-.bin").exists()
     for bad in (tmp_path / "nope.key", d):
         with pytest.raises(provision_key.ProvisionError):
-            provision_key._fallback_load_key_file(bad)
+            provision_key.load_key(bad)
     with pytest.raises(SystemExit) as exc:
         provision_key.main(["--help"])
     assert exc.value.code == 0

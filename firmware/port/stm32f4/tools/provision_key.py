@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: MIT
 """Write the STM32F4 key block for one robot from its key file.
 
-The key file is the host's (docs/security.md "Key file": 32 hex digits and a
-newline, mode 0600 or 0400, e.g. from `robotctl keygen -o robot1.key`). The
+The key file is the host's (docs/security.md "Key file": 32 hex digits, an
+optional newline, mode 0600 or 0400, e.g. from `robotctl keygen -o robot1.key`). The
 key block goes to flash sector 11 at 0x080E0000 (include/flash_layout.h),
 where the firmware reads it at boot (include/keyblock.h):
 
@@ -26,7 +26,6 @@ import argparse
 import logging
 import os
 import re
-import stat
 import struct
 import sys
 import zlib
@@ -48,35 +47,14 @@ class ProvisionError(Exception):
     """Bad input; the message is one line."""
 
 
-def _fallback_load_key_file(path: Path) -> bytes:
-    """The key file rules of docs/security.md, for when swipenav_host (the
-    host package, which has the reference loader) is not importable."""
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        raise ProvisionError(f"key file {path}: no such file (write one with `robotctl keygen -o {path}`)") from None
-    except (OSError, ValueError) as exc:
-        raise ProvisionError(f"key file {path}: cannot read: {exc}") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise ProvisionError(f"key file {path}: not a regular file")
-    if st.st_mode & 0o077:
-        raise ProvisionError(f"key file {path}: mode {stat.S_IMODE(st.st_mode):04o} lets group or others at "
-                             f"the key; run `chmod 600 {path}`")
-    try:
-        text = path.read_bytes().decode("ascii")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProvisionError(f"key file {path}: cannot read: {exc}") from None
-    if not re.fullmatch(r"[0-9A-Fa-f]{32}\n?", text):
-        raise ProvisionError(f"key file {path}: expected exactly 32 hex digits and an optional newline")
-    return bytes.fromhex(text[:32])
-
-
 def load_key(path: Path) -> bytes:
+    """The key file rules of docs/security.md, by the host package's own
+    loader (one implementation: the daemon and robotctl read keys with it)."""
     try:
         from swipenav_host.secoc import KeyFileError, load_key_file
     except ImportError:
-        log.debug("swipenav_host not importable: using the built-in key file check")
-        return _fallback_load_key_file(path)
+        raise ProvisionError("the host package swipenav_host is not importable: run this with the project's "
+                             "virtualenv (.venv/bin/python, set up by `make setup`)") from None
     try:
         return load_key_file(path)
     except KeyFileError as exc:
