@@ -20,9 +20,9 @@
 #include "robot_assert.h"
 #include "swipenav_can.h"
 
-#define FRESHNESS_MOD (1ul << AUTH_FRESHNESS_BITS)
-#define FRESHNESS_MASK (FRESHNESS_MOD - 1ul)
-#define FRESHNESS_HALF (FRESHNESS_MOD / 2ul)
+#define FRESHNESS_MOD (1UL << AUTH_FRESHNESS_BITS)
+#define FRESHNESS_MASK (FRESHNESS_MOD - 1UL)
+#define FRESHNESS_HALF (FRESHNESS_MOD / 2UL)
 #define SIGNAL_NONE 255u
 
 /* Authenticator signal indices in DBC order (CommandReject.signal). */

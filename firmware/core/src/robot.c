@@ -46,7 +46,7 @@
 
 void robot_config_default(robot_config_t *cfg)
 {
-    memset(cfg, 0, sizeof(*cfg));
+    (void)memset(cfg, 0, sizeof(*cfg));
     cfg->node_id = (uint8_t)ROBOT_CFG_NODE_ID;
     cfg->wheel_radius_m = ROBOT_CFG_WHEEL_RADIUS_M;
     cfg->wheel_base_m = ROBOT_CFG_WHEEL_BASE_M;
@@ -144,7 +144,7 @@ int robot_init(robot_t *robot, const robot_config_t *cfg, const robot_hal_t *hal
         hal->motor_set_voltage == NULL || hal->encoder_read == NULL || !config_valid(cfg)) {
         return -1;
     }
-    memset(robot, 0, sizeof(*robot));
+    (void)memset(robot, 0, sizeof(*robot));
     robot->cfg = *cfg;
     robot->hal = *hal;
     robot->odo_params.wheel_radius_m = cfg->wheel_radius_m;
@@ -196,7 +196,7 @@ static void zero_drive(robot_t *robot)
 {
     robot->wheel_ref_r_radps = 0;
     robot->wheel_ref_l_radps = 0;
-    memset(&robot->follow, 0, sizeof(robot->follow));
+    (void)memset(&robot->follow, 0, sizeof(robot->follow));
 }
 
 static bool nav_mode(follow_mode_t m)
@@ -284,11 +284,19 @@ static fx_t goal_distance(const robot_t *robot)
 {
     int64_t dx = (int64_t)robot->goal_x_m - robot->odo.x_m;
     int64_t dy = (int64_t)robot->goal_y_m - robot->odo.y_m;
-    if (dx > INT32_MAX) dx = INT32_MAX;
-    if (dx < -(int64_t)INT32_MAX) dx = -(int64_t)INT32_MAX;
-    if (dy > INT32_MAX) dy = INT32_MAX;
-    if (dy < -(int64_t)INT32_MAX) dy = -(int64_t)INT32_MAX;
-    const uint64_t d2 = (uint64_t)(dx * dx) + (uint64_t)(dy * dy); /* Q32.32 m^2 */
+    if (dx > INT32_MAX) {
+        dx = INT32_MAX;
+    }
+    if (dx < -(int64_t)INT32_MAX) {
+        dx = -(int64_t)INT32_MAX;
+    }
+    if (dy > INT32_MAX) {
+        dy = INT32_MAX;
+    }
+    if (dy < -(int64_t)INT32_MAX) {
+        dy = -(int64_t)INT32_MAX;
+    }
+    const uint64_t d2 = ((uint64_t)dx * (uint64_t)dx) + ((uint64_t)dy * (uint64_t)dy); /* Q32.32 m^2 */
     const uint32_t d = fx_isqrt64(d2);                                /* Q16.16 m */
     return d > (uint32_t)INT32_MAX ? INT32_MAX : (fx_t)d;
 }
@@ -304,7 +312,8 @@ static fx_t wheel_rate(fx_t v_mps, fx_t r_m)
     const uint32_t r = (uint32_t)r_m;
     const uint32_t mag = v_mps < 0 ? (uint32_t)0 - (uint32_t)v_mps : (uint32_t)v_mps;
     const uint32_t q_hi = mag / r, rem = mag % r;
-    const uint64_t q = ((uint64_t)q_hi << 16) + ((rem << 16) / r);
+    const uint32_t q_lo = (rem << 16) / r; /* the second digit: 32-bit divide */
+    const uint64_t q = ((uint64_t)q_hi << 16) + q_lo;
     if (v_mps >= 0) {
         return q > (uint64_t)INT32_MAX ? INT32_MAX : (fx_t)q;
     }
@@ -314,10 +323,10 @@ static fx_t wheel_rate(fx_t v_mps, fx_t r_m)
 static void planner_step(robot_t *robot)
 {
     if (robot->staged != 0u) {
-        if (robot->staged & ROBOT_STAGED_W_O) {
+        if ((robot->staged & ROBOT_STAGED_W_O) != 0u) {
             robot->w_o = robot->staged_w_o;
         }
-        if (robot->staged & ROBOT_STAGED_W_G) {
+        if ((robot->staged & ROBOT_STAGED_W_G) != 0u) {
             robot->w_g = robot->staged_w_g;
         }
         robot->staged = 0;
@@ -514,6 +523,8 @@ void robot_tick(robot_t *robot)
         } else if (robot->planner_phase == 2u * robot->cfg.planner_divider / 3u) {
             nav_sense_range(&robot->obstacles, pos, robot->nav_params.body_radius_m, PLANNER_MAX_OBSTACLES / 2u,
                             PLANNER_MAX_OBSTACLES / 2u, &robot->sense);
+        } else {
+            /* not a sensing tick */
         }
     }
     if (robot->planner_phase >= robot->cfg.planner_divider) {
@@ -560,7 +571,7 @@ void robot_set_pose(robot_t *robot, fx_t x_m, fx_t y_m, fx_t theta_rad)
 
 void robot_get_snapshot(const robot_t *robot, robot_snapshot_t *out)
 {
-    memset(out, 0, sizeof(*out));
+    (void)memset(out, 0, sizeof(*out));
     out->time_ms = robot->time_ms;
     out->state = robot->state;
     out->follow_mode = robot->follow_mode;

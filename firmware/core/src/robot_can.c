@@ -78,10 +78,11 @@ int32_t robot_fx_to_raw(fx_t v, int32_t per_unit)
 fx_t robot_raw_to_fx(int32_t raw, int32_t per_unit)
 {
     const int64_t p = (int64_t)raw * 65536;
+    const int32_t half = per_unit / 2;
     if (p >= 0) {
-        return (fx_t)((p + per_unit / 2) / per_unit);
+        return (fx_t)((p + half) / per_unit);
     }
-    return (fx_t) - ((-p + per_unit / 2) / per_unit);
+    return (fx_t) - ((-p + half) / per_unit);
 }
 
 static int16_t sat16(int32_t v)
@@ -233,7 +234,7 @@ static int on_obstacle_set(robot_t *robot, const can_frame_t *f, reject_reason_t
         *signal = SIG_OS_HALF_Y;
         return -1;
     }
-    memset(&ob, 0, sizeof(ob));
+    (void)memset(&ob, 0, sizeof(ob));
     ob.used = true;
     ob.shape = m.shape;
     ob.x_m = robot_raw_to_fx(m.x, 1000);
