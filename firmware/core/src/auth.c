@@ -37,12 +37,15 @@ static void release_held(auth_state_t *a)
     (void)memset(&a->held_frame, 0, sizeof(a->held_frame));
 }
 
-static void reject_held(const auth_state_t *a, uint8_t reason, uint8_t signal, auth_reject_t *r)
+/* Refuse the held command (reason, signal) and empty the slot. */
+static auth_verdict_t refuse_held(auth_state_t *a, uint8_t reason, uint8_t signal, auth_reject_t *r)
 {
     r->reason = reason;
     r->command_id = (uint8_t)(a->held_frame.id & 0x1Fu);
     r->signal = signal;
     r->dlc = a->held_frame.dlc;
+    release_held(a);
+    return AUTH_REJECT;
 }
 
 void auth_init(auth_state_t *a)
@@ -87,10 +90,9 @@ bool auth_hold(auth_state_t *a, const can_frame_t *frame, auth_reject_t *dropped
     bool had = false;
     ROBOT_ASSERT(a != NULL && frame != NULL && dropped != NULL);
     if (a->held) {
-        reject_held(a, (uint8_t)REJECT_AUTH_MISSING, SIGNAL_NONE, dropped);
+        (void)refuse_held(a, (uint8_t)REJECT_AUTH_MISSING, SIGNAL_NONE, dropped);
         had = true;
     }
-    release_held(a);
     a->held = true;
     a->held_frame = *frame;
     if (a->held_frame.dlc > 8u) {
@@ -109,8 +111,7 @@ bool auth_tick(auth_state_t *a, auth_reject_t *expired)
     if (a->held_ms < AUTH_HOLD_TIMEOUT_MS) {
         return false;
     }
-    reject_held(a, (uint8_t)REJECT_AUTH_MISSING, SIGNAL_NONE, expired);
-    release_held(a);
+    (void)refuse_held(a, (uint8_t)REJECT_AUTH_MISSING, SIGNAL_NONE, expired);
     return true;
 }
 
@@ -151,49 +152,35 @@ auth_verdict_t auth_check(auth_state_t *a, uint8_t node_id, const can_frame_t *a
         return AUTH_REJECT;
     }
     if (authenticator->dlc != SWIPENAV_CAN_AUTHENTICATOR_LENGTH) {
-        reject_held(a, (uint8_t)REJECT_AUTH_MISSING, SIGNAL_NONE, reject);
-        release_held(a);
-        return AUTH_REJECT;
+        return refuse_held(a, (uint8_t)REJECT_AUTH_MISSING, SIGNAL_NONE, reject);
     }
     if ((uint32_t)(d[0] & 0x1Fu) != (a->held_frame.id & 0x1Fu)) {
-        reject_held(a, (uint8_t)REJECT_AUTH_MISSING, (uint8_t)SIG_AU_AUTH_ID, reject);
-        release_held(a);
-        return AUTH_REJECT;
+        return refuse_held(a, (uint8_t)REJECT_AUTH_MISSING, (uint8_t)SIG_AU_AUTH_ID, reject);
     }
     if ((d[0] & 0xE0u) != 0u) {
-        reject_held(a, (uint8_t)REJECT_AUTH_MISSING, (uint8_t)SIG_AU_RESERVED, reject);
-        release_held(a);
-        return AUTH_REJECT;
+        return refuse_held(a, (uint8_t)REJECT_AUTH_MISSING, (uint8_t)SIG_AU_RESERVED, reject);
     }
     low = (uint32_t)d[1] | ((uint32_t)d[2] << 8) | ((uint32_t)d[3] << 16);
     if (!rebuild_freshness(a->last, low, &f)) {
-        reject_held(a, (uint8_t)REJECT_AUTH_BAD_MAC, (uint8_t)SIG_AU_MAC, reject);
-        release_held(a);
-        return AUTH_REJECT;
+        return refuse_held(a, (uint8_t)REJECT_AUTH_BAD_MAC, (uint8_t)SIG_AU_MAC, reject);
     }
     {
         const uint8_t len = auth_message(node_id, (uint8_t)(a->held_frame.id & 0x1Fu), a->held_frame.dlc,
                                          a->held_frame.data, f, msg);
         if (!cmac_verify(&a->key, msg, len, &d[4], AUTH_MAC_BYTES)) {
-            reject_held(a, (uint8_t)REJECT_AUTH_BAD_MAC, (uint8_t)SIG_AU_MAC, reject);
-            release_held(a);
-            return AUTH_REJECT;
+            return refuse_held(a, (uint8_t)REJECT_AUTH_BAD_MAC, (uint8_t)SIG_AU_MAC, reject);
         }
     }
     if (f <= a->last) {
-        reject_held(a, (uint8_t)(f == a->last ? REJECT_AUTH_REPLAYED : REJECT_AUTH_STALE),
+        return refuse_held(a, (uint8_t)(f == a->last ? REJECT_AUTH_REPLAYED : REJECT_AUTH_STALE),
                     (uint8_t)SIG_AU_FRESHNESS, reject);
-        release_held(a);
-        return AUTH_REJECT;
     }
     if (f > a->reserved) {
         /* persist before use: after a reset the robot restarts at R, above
          * every F it ever accepted */
         const uint32_t r = f > UINT32_MAX - AUTH_RESERVE_STEP ? UINT32_MAX : f + AUTH_RESERVE_STEP;
         if (store != NULL && !store(store_ctx, r)) {
-            reject_held(a, (uint8_t)REJECT_AUTH_STORE_FAILED, (uint8_t)SIG_AU_FRESHNESS, reject);
-            release_held(a);
-            return AUTH_REJECT;
+            return refuse_held(a, (uint8_t)REJECT_AUTH_STORE_FAILED, (uint8_t)SIG_AU_FRESHNESS, reject);
         }
         a->reserved = r;
     }
