@@ -403,45 +403,38 @@ typedef struct {
     command_handler_t handler;
 } command_entry_t;
 
-static const command_entry_t commands[] = {
-    { SWIPENAV_CAN_SET_WEIGHTS_FRAME_ID, SWIPENAV_CAN_SET_WEIGHTS_LENGTH, on_set_weights },
-    { SWIPENAV_CAN_SET_GOAL_FRAME_ID, SWIPENAV_CAN_SET_GOAL_LENGTH, on_set_goal },
-    { SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID, SWIPENAV_CAN_OBSTACLE_SET_LENGTH, on_obstacle_set },
-    { SWIPENAV_CAN_OBSTACLE_REMOVE_FRAME_ID, SWIPENAV_CAN_OBSTACLE_REMOVE_LENGTH, on_obstacle_remove },
-    { SWIPENAV_CAN_COMMAND_FRAME_ID, SWIPENAV_CAN_COMMAND_LENGTH, on_command },
-    { SWIPENAV_CAN_HEARTBEAT_FRAME_ID, SWIPENAV_CAN_HEARTBEAT_LENGTH, on_heartbeat },
-    { SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID, SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH, on_set_nav_params },
-};
 
-/* Handle a command frame as an open robot does: the DLC and the handler's
- * checks, a CommandReject on failure. false when cmd is not a command. */
-static bool dispatch_command(robot_t *robot, uint32_t cmd, const can_frame_t *frame)
+/* The table entry of a host -> robot command id, NULL for any other id. */
+static const command_entry_t *find_command(uint32_t cmd)
 {
-    size_t i;
-    for (i = 0; i < sizeof(commands) / sizeof(commands[0]); i++) {
-        if (commands[i].id != cmd) {
-            continue;
-        }
-        reject_reason_t reason = REJECT_BAD_LENGTH;
-        uint8_t signal = SIGNAL_NONE;
-        if (frame->dlc != commands[i].length ||
-            commands[i].handler(robot, frame, &reason, &signal) != 0) {
-            send_reject(robot, cmd, reason, signal, frame->dlc);
-        }
-        return true;
-    }
-    return false;
-}
-
-static bool is_command(uint32_t cmd)
-{
+    static const command_entry_t commands[] = {
+        { SWIPENAV_CAN_SET_WEIGHTS_FRAME_ID, SWIPENAV_CAN_SET_WEIGHTS_LENGTH, on_set_weights },
+        { SWIPENAV_CAN_SET_GOAL_FRAME_ID, SWIPENAV_CAN_SET_GOAL_LENGTH, on_set_goal },
+        { SWIPENAV_CAN_OBSTACLE_SET_FRAME_ID, SWIPENAV_CAN_OBSTACLE_SET_LENGTH, on_obstacle_set },
+        { SWIPENAV_CAN_OBSTACLE_REMOVE_FRAME_ID, SWIPENAV_CAN_OBSTACLE_REMOVE_LENGTH, on_obstacle_remove },
+        { SWIPENAV_CAN_COMMAND_FRAME_ID, SWIPENAV_CAN_COMMAND_LENGTH, on_command },
+        { SWIPENAV_CAN_HEARTBEAT_FRAME_ID, SWIPENAV_CAN_HEARTBEAT_LENGTH, on_heartbeat },
+        { SWIPENAV_CAN_SET_NAV_PARAMS_FRAME_ID, SWIPENAV_CAN_SET_NAV_PARAMS_LENGTH, on_set_nav_params },
+    };
     size_t i;
     for (i = 0; i < sizeof(commands) / sizeof(commands[0]); i++) {
         if (commands[i].id == cmd) {
-            return true;
+            return &commands[i];
         }
     }
-    return false;
+    return NULL;
+}
+
+/* Handle a command frame as an open robot does: the DLC and the handler's
+ * checks, a CommandReject on failure. */
+static void dispatch_command(robot_t *robot, const command_entry_t *c, const can_frame_t *frame)
+{
+    reject_reason_t reason = REJECT_BAD_LENGTH;
+    uint8_t signal = SIGNAL_NONE;
+    ROBOT_ASSERT(c != NULL);
+    if (frame->dlc != c->length || c->handler(robot, frame, &reason, &signal) != 0) {
+        send_reject(robot, c->id, reason, signal, frame->dlc);
+    }
 }
 
 static void send_auth_reject(robot_t *robot, const auth_reject_t *r)
@@ -478,12 +471,15 @@ void robot_on_can_frame(robot_t *robot, const can_frame_t *frame)
         on_auth_sync_request(robot, frame);
         return;
     }
+    const command_entry_t *c = find_command(cmd);
     if (!robot->auth.provisioned) {
         /* open robot: commands apply at once, Authenticators are ignored */
-        (void)dispatch_command(robot, cmd, frame);
+        if (c != NULL) {
+            dispatch_command(robot, c, frame);
+        }
         return;
     }
-    if (is_command(cmd)) {
+    if (c != NULL) {
         auth_reject_t dropped;
         if (auth_hold(&robot->auth, frame, &dropped)) {
             send_auth_reject(robot, &dropped);
@@ -495,7 +491,7 @@ void robot_on_can_frame(robot_t *robot, const can_frame_t *frame)
         auth_reject_t r;
         if (auth_check(&robot->auth, (uint8_t)robot->cfg.node_id, frame, robot->hal.freshness_store,
                        robot->hal.ctx, &held, &r) == AUTH_ACCEPT) {
-            (void)dispatch_command(robot, cmd_of(&held), &held);
+            dispatch_command(robot, find_command(cmd_of(&held)), &held); /* only commands are held */
         } else {
             send_auth_reject(robot, &r);
         }
