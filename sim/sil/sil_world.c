@@ -60,13 +60,10 @@ static void hal_encoder_read(void *ctx, uint32_t *count_right, uint32_t *count_l
 
 static bool hal_freshness_load(void *ctx, uint32_t *reservation)
 {
+    /* sil_world_provision has read and checked the file just before */
     const sil_world_t *w = (const sil_world_t *)ctx;
-    char err[300];
-    if (w->freshness_path == NULL) {
-        return false;
-    }
-    /* sil_world_provision has already refused an unreadable file */
-    return sil_freshness_file_read(w->freshness_path, reservation, err, sizeof err) == 1;
+    *reservation = w->freshness_loaded;
+    return w->freshness_path != NULL;
 }
 
 static bool hal_freshness_store(void *ctx, uint32_t reservation)
@@ -94,7 +91,8 @@ int sil_world_provision(sil_world_t *w, const char *key_path, const char *freshn
         memset(key, 0, sizeof key);
         return -1;
     }
-    w->freshness_path = freshness_path; /* the hooks read it from here on */
+    w->freshness_path = freshness_path; /* the hooks use it from here on */
+    w->freshness_loaded = stored;
     robot_provision_key(&w->robot, key);
     memset(key, 0, sizeof key);
     return 0;

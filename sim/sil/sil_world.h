@@ -46,6 +46,7 @@ typedef struct {
     uint64_t rx_frames;          /* frames handed to the robot */
     fx_t cmd_volts_r, cmd_volts_l; /* last motor command of the core [V, Q16.16] */
     const char *freshness_path;  /* --freshness-file, or NULL: no persistent store */
+    uint32_t freshness_loaded;   /* its value at start (0: the file did not exist) */
     uint32_t freshness_stores;   /* reservations written */
 } sil_world_t;
 
