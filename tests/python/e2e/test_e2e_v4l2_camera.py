@@ -185,18 +185,6 @@ def camera_run(tmp_path_factory: pytest.TempPathFactory) -> Any:
         n_events = len(out.json())
         (VIVID_DRIVER / "bind").write_text(pdev)
         unbound = False
-        # the new vivid instance starts with its default output format and no
-        # loopback: set them at once, before the daemon's next reopen (it
-        # retries every 0.4 s), as the first clip did before the daemon opened
-        # the capture; otherwise a reopen that wins the race can stream black
-        deadline = time.monotonic() + 10.0
-        while True:  # the device nodes appear as the driver binds
-            again = subprocess.run([sys.executable, str(FEED), "--setup-only", "--size", f"{WIDTH}x{HEIGHT}",
-                                    "--json"], capture_output=True, text=True, timeout=60)
-            if again.returncode == 0 or time.monotonic() > deadline:
-                break
-            time.sleep(0.1)
-        assert again.returncode == 0, again.stderr
         wait("the daemon reading the camera again", lambda: camera_said("back", n_events))
         t_back = time.time()
 
